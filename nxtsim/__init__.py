@@ -1,0 +1,51 @@
+"""nxtsim: Q-learning on LEGO Mindstorms NXT robots, in simulation and on the real brick.
+
+The scripting API (see DESIGN.md section 4)::
+
+    import nxtsim
+    sim = nxtsim.Simulation(arena="A", seed=0)
+    sim.place_robot(x=35.0, y=35.0, heading=90.0)
+    b = sim.brick
+    b.on_fwd(nxtsim.OUT_BC, 80); b.wait(250)
+    b.motor_rotation_count(nxtsim.OUT_B)
+
+Heavy parts (pymunk, numpy) are imported on first use of the names that need them.
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING
+
+from .ports import OUT_A, OUT_AB, OUT_ABC, OUT_AC, OUT_B, OUT_BC, OUT_C, S1, S2, S3, S4
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Simulation", "Arena", "SimBrick", "Brick", "RobotSpec",
+    "OUT_A", "OUT_B", "OUT_C", "OUT_AB", "OUT_AC", "OUT_BC", "OUT_ABC",
+    "S1", "S2", "S3", "S4",
+    "__version__",
+]
+
+_LAZY = {
+    "Simulation": "nxtsim.simulation",
+    "SimBrick": "nxtsim.simulation",
+    "Arena": "nxtsim.arena",
+    "Brick": "nxtsim.brick",
+    "RobotSpec": "nxtsim.robot",
+}
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .arena import Arena
+    from .brick import Brick
+    from .robot import RobotSpec
+    from .simulation import SimBrick, Simulation
+
+
+def __getattr__(name: str):
+    try:
+        module = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'nxtsim' has no attribute {name!r}") from None
+    return getattr(import_module(module), name)

@@ -1,0 +1,64 @@
+"""The Brick API: the one interface a controller sees, NXC-flavoured, integers in and out.
+
+``SimBrick`` implements it on the physics world (:mod:`nxtsim.world`); ``SerialBrick``
+(:mod:`nxtsim.serial_brick`) implements it on a real NXT through LEGO direct commands. A controller
+written against :class:`Brick` runs unchanged on both.
+
+Units, as on the brick: power -100..100 (percent), degrees, centimetres, millivolts, milliseconds.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+from .ports import (
+    OUT_A, OUT_AB, OUT_ABC, OUT_AC, OUT_B, OUT_BC, OUT_C, S1, S2, S3, S4,
+)
+
+__all__ = [
+    "Brick",
+    "OUT_A", "OUT_B", "OUT_C", "OUT_AB", "OUT_AC", "OUT_BC", "OUT_ABC",
+    "S1", "S2", "S3", "S4",
+    "US_NO_ECHO",
+]
+
+#: what ``sensor_us`` returns when no echo comes back (cm)
+US_NO_ECHO = 255
+
+
+@runtime_checkable
+class Brick(Protocol):
+    """What a controller may call. Names follow NXC (``OnFwd`` -> ``on_fwd``)."""
+
+    def on_fwd(self, port: int, power: int) -> None:
+        """Run the motor(s) on ``port`` forward at ``power`` (0..100 %)."""
+
+    def on_rev(self, port: int, power: int) -> None:
+        """Run the motor(s) on ``port`` backward at ``power`` (0..100 %)."""
+
+    def off(self, port: int) -> None:
+        """Stop the motor(s) on ``port`` with the brake (short-circuited windings)."""
+
+    def coast(self, port: int) -> None:
+        """Cut the power of the motor(s) on ``port``; they roll freely (NXC ``Float``/``Coast``)."""
+
+    def wait(self, ms: int) -> None:
+        """Let ``ms`` milliseconds pass (simulated time on SimBrick, real time on a real brick)."""
+
+    def motor_rotation_count(self, port: int) -> int:
+        """Integer degrees the motor on a single ``port`` turned since its last reset."""
+
+    def reset_rotation_count(self, port: int) -> None:
+        """Set the rotation count of the motor(s) on ``port`` to zero."""
+
+    def sensor(self, port: int) -> int:
+        """A touch sensor on ``port``: 1 pressed, 0 released."""
+
+    def sensor_us(self, port: int) -> int:
+        """The ultrasonic sensor on ``port``: integer cm, 255 when there is no echo."""
+
+    def battery_level(self) -> int:
+        """The battery voltage in mV (the brick reports it in steps of about 14 mV)."""
+
+    def current_tick(self) -> int:
+        """Milliseconds since the brick started."""

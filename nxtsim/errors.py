@@ -1,0 +1,60 @@
+"""The one small hierarchy of errors nxtsim raises for things a user can fix.
+
+Every message says what is wrong, where (file, field, line, port, value) and what is allowed.
+The command line prints ``error: <message>`` for these and exits with status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "NxtsimError",
+    "ArenaError",
+    "RobotConfigError",
+    "PortError",
+    "ControllerError",
+    "RunError",
+    "ModelError",
+    "ProtocolError",
+    "LinkError",
+    "DisplayError",
+]
+
+
+class NxtsimError(Exception):
+    """Base class of every error meant for the user rather than for a developer."""
+
+
+class ArenaError(NxtsimError):
+    """An arena file or Arena object is invalid (names the file, field and what is allowed)."""
+
+
+class RobotConfigError(NxtsimError):
+    """A robot description has an unknown key, a wrong type or a value out of range."""
+
+
+class PortError(NxtsimError):
+    """A Brick call named a port that does not exist or has nothing attached."""
+
+
+class ControllerError(NxtsimError):
+    """A controller could not be found or loaded, or one of its methods misbehaved."""
+
+
+class RunError(NxtsimError):
+    """A run directory, checkpoint or run option is unusable."""
+
+
+class ModelError(NxtsimError):
+    """An off-line model file or its inputs are invalid."""
+
+
+class ProtocolError(NxtsimError):
+    """A LEGO direct-command telegram is malformed (names the byte and what was expected)."""
+
+
+class LinkError(NxtsimError):
+    """The serial or TCP link to a brick failed, timed out or was lost."""
+
+
+class DisplayError(NxtsimError):
+    """No display is available for a window; says how to run headless or record instead."""
