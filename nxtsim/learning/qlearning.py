@@ -1,0 +1,466 @@
+"""The scalar Q-learner of the paper's template (Fig. 1), in the brick's fixed point or in float.
+
+One :class:`Learner` holds what the NXT program holds: the Q-matrix, V, Policy, the exploration
+count matrix and the frequentist counts ``frequentist_data(s, a, s')``. Its rules, all from the
+paper's Fig. 1 and section 3.2:
+
+* Q and V start at 0, Policy at ``INITIAL_POLICY`` (an action, or one action per state).
+* ``update(s, a, r, sp)`` applies eq. (9) in float64 or eq. (10) in fixed point
+  (:mod:`nxtsim.learning.fixedpoint`: FP = 10000, 32-bit wrap-around, truncating division; every
+  overflow is recorded with the step and the cell, never saturated). The target uses
+  V(s') = max_a Q(s', a) for Q-learning, or Q(s', a_next) for SARSA (the on-policy variant).
+* After updating Q(s, a): V(s) = max_a Q(s, .); Policy(s) stays if it still attains that maximum,
+  otherwise it becomes the lowest-numbered action attaining it.
+* alpha comes from an :class:`AlphaSchedule` (constant 0.02 as Table 3, 1/k per cell as eq. (9),
+  or a decreasing profile as section 4.4.3 discusses).
+* Exploration (section 4.4.2 and 5.2.4) is epsilon-greedy (30 %), greedy only, or wander-3's variant
+  where, when exploring, 60 % of the time the least-explored action of the state is taken.
+
+States and actions are 1-based at this API (s1.., a1.., as the paper numbers them); the arrays are
+0-based inside. The random stream is fixed so that the vectorised learner
+(:mod:`nxtsim.analysis.vectorised`) can reproduce it exactly: **every** :meth:`Learner.select_action`
+draws exactly ``rng.random(3)`` = (u0, u1, u2), used or not: explore if ``u0 < epsilon``; take the
+least-explored action if also ``u1 < least_explored``; otherwise the uniform action
+``floor(u2 * n_actions) + 1``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import RunError
+from .fixedpoint import FP_DEFAULT, LONG_BITS, c_div, q_update_fixed, q_update_float, to_fixed
+
+__all__ = [
+    "AlphaSchedule",
+    "Constant",
+    "InverseVisits",
+    "Decreasing",
+    "Exploration",
+    "EpsilonGreedy",
+    "LeastExplored",
+    "Greedy",
+    "UpdateRecord",
+    "Learner",
+    "alpha_from_dict",
+    "exploration_from_dict",
+    "choose_action",
+    "EXPLOIT",
+    "EXPLORE",
+    "LEAST_EXPLORED",
+]
+
+EXPLOIT = "exploit"
+EXPLORE = "explore"
+LEAST_EXPLORED = "least-explored"
+
+
+# --------------------------------------------------------------------------- alpha schedules
+class AlphaSchedule:
+    """The learning rate of each update. ``step`` is the 1-based learning step, ``visits`` the
+    number of updates of the cell (s, a) including this one."""
+
+    kind = "base"
+
+    def alpha(self, step: int, visits: int) -> float:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def alpha_fixed(self, step: int, visits: int, fp: int) -> int:
+        """alpha scaled by ``fp``, as the brick holds it (default: :func:`to_fixed` of alpha)."""
+        return to_fixed(self.alpha(step, visits), fp)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, **self.__dict__}
+
+    def __eq__(self, other: object) -> bool:
+        return type(self) is type(other) and self.__dict__ == other.__dict__
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.__dict__.items())
+        return f"{type(self).__name__}({args})"
+
+
+class Constant(AlphaSchedule):
+    """A constant alpha (Table 3: 0.02)."""
+
+    kind = "constant"
+
+    def __init__(self, value: float = 0.02):
+        if not 0.0 < float(value) <= 1.0:
+            raise RunError(f"alpha must be in (0, 1], got {value!r}")
+        self.value = float(value)
+
+    def alpha(self, step: int, visits: int) -> float:
+        return self.value
+
+
+class InverseVisits(AlphaSchedule):
+    """alpha_k = 1/k, k = visits of the cell including this one (eq. (9)); the sample average.
+
+    In fixed point alpha_FP = c_div(FP, k), as an NXC program would compute it.
+    """
+
+    kind = "inverse-visits"
+
+    def alpha(self, step: int, visits: int) -> float:
+        return 1.0 / visits
+
+    def alpha_fixed(self, step: int, visits: int, fp: int) -> int:
+        return c_div(fp, visits)
+
+
+class Decreasing(AlphaSchedule):
+    """A decreasing profile (section 4.4.3): ``alpha_t = max(alpha_min, alpha0 * tau / (tau + t - 1))``
+    with t the learning step (1-based): alpha0 at the first step, halved after ``tau`` steps,
+    decaying like 1/t and never below ``alpha_min``. Fixed point: ``to_fixed(alpha_t, FP)``."""
+
+    kind = "decreasing"
+
+    def __init__(self, alpha0: float = 0.2, alpha_min: float = 0.02, tau: float = 100.0):
+        if not (0.0 < float(alpha_min) <= float(alpha0) <= 1.0) or float(tau) <= 0:
+            raise RunError(
+                f"decreasing alpha needs 0 < alpha_min <= alpha0 <= 1 and tau > 0, got "
+                f"alpha0={alpha0!r}, alpha_min={alpha_min!r}, tau={tau!r}"
+            )
+        self.alpha0 = float(alpha0)
+        self.alpha_min = float(alpha_min)
+        self.tau = float(tau)
+
+    def alpha(self, step: int, visits: int) -> float:
+        return max(self.alpha_min, self.alpha0 * self.tau / (self.tau + step - 1))
+
+
+def alpha_from_dict(d: dict | float | AlphaSchedule) -> AlphaSchedule:
+    """An :class:`AlphaSchedule` from its ``to_dict()``, a number (constant) or a schedule."""
+    if isinstance(d, AlphaSchedule):
+        return d
+    if isinstance(d, (int, float)):
+        return Constant(float(d))
+    d = dict(d)
+    kind = d.pop("kind", None)
+    classes = {c.kind: c for c in (Constant, InverseVisits, Decreasing)}
+    if kind not in classes:
+        raise RunError(f"unknown alpha schedule {kind!r}; allowed: {', '.join(classes)}")
+    return classes[kind](**d)
+
+
+# --------------------------------------------------------------------------- exploration
+@dataclass(frozen=True)
+class Exploration:
+    """Exploitation/exploration strategy: explore with probability ``epsilon``; when exploring,
+    take the least-explored action with probability ``least_explored``, else a uniform action."""
+
+    epsilon: float = 0.3
+    least_explored: float = 0.0
+
+    def __post_init__(self):
+        for name in ("epsilon", "least_explored"):
+            v = getattr(self, name)
+            if not 0.0 <= float(v) <= 1.0:
+                raise RunError(f"exploration {name} must be in [0, 1], got {v!r}")
+
+    def to_dict(self) -> dict:
+        return {"epsilon": self.epsilon, "least_explored": self.least_explored}
+
+
+def EpsilonGreedy(epsilon: float = 0.3) -> Exploration:  # noqa: N802 - reads as a class
+    """epsilon-greedy (section 4.4.2: 30 % exploration, uniform over all actions)."""
+    return Exploration(float(epsilon), 0.0)
+
+
+def LeastExplored(epsilon: float = 0.3, least_explored: float = 0.6) -> Exploration:  # noqa: N802
+    """wander-3's strategy (section 5.2.4): when exploring, 60 % of the time the least-explored
+    action of the state (lowest number on ties), otherwise a uniform action."""
+    return Exploration(float(epsilon), float(least_explored))
+
+
+def Greedy() -> Exploration:  # noqa: N802
+    """Exploit only (the brick's "exploit the current policy" button)."""
+    return Exploration(0.0, 0.0)
+
+
+def exploration_from_dict(d: dict | Exploration) -> Exploration:
+    """An :class:`Exploration` from its ``to_dict()``."""
+    if isinstance(d, Exploration):
+        return d
+    return Exploration(float(d.get("epsilon", 0.3)), float(d.get("least_explored", 0.0)))
+
+
+def choose_action(
+    u: Sequence[float], exploration: Exploration, greedy: int, counts_row: Sequence[int]
+) -> tuple[int, str]:
+    """The 1-based action for uniforms ``u = (u0, u1, u2)``, the greedy action and the state's
+    exploration counts (see the module docstring for the rule)."""
+    n_actions = len(counts_row)
+    if u[0] < exploration.epsilon:
+        if u[1] < exploration.least_explored:
+            return int(np.argmin(counts_row)) + 1, LEAST_EXPLORED
+        return min(int(math.floor(u[2] * n_actions)), n_actions - 1) + 1, EXPLORE
+    return int(greedy), EXPLOIT
+
+
+# --------------------------------------------------------------------------- learner
+@dataclass
+class UpdateRecord:
+    """What one :meth:`Learner.update` did (the brick's step-by-step debug view)."""
+
+    step: int
+    s: int
+    a: int
+    r: float
+    sp: int
+    a_next: int | None
+    q_before: list[float]
+    q_after: list[float]
+    alpha: float
+    overflows: list[dict] = field(default_factory=list)
+
+
+class Learner:
+    """The paper's Q-learner (Fig. 1; eq. (9) in float, eq. (10) in fixed point).
+
+    Parameters: ``n_states``, ``n_actions``; ``alpha`` a number (constant) or an
+    :class:`AlphaSchedule`; ``gamma``; ``exploration``; ``arithmetic`` ``"fixed"`` (default, as on
+    the brick) or ``"float"``; ``fp`` and ``bits`` of the fixed point; ``initial_policy`` one
+    1-based action or one per state; ``algorithm`` ``"q"`` or ``"sarsa"``; ``rng`` a
+    ``numpy.random.Generator`` (the only source of randomness).
+    """
+
+    def __init__(
+        self,
+        n_states: int,
+        n_actions: int,
+        *,
+        alpha: float | AlphaSchedule = 0.02,
+        gamma: float = 0.9,
+        exploration: Exploration | None = None,
+        arithmetic: str = "fixed",
+        fp: int = FP_DEFAULT,
+        bits: int = LONG_BITS,
+        initial_policy: int | Sequence[int] = 1,
+        algorithm: str = "q",
+        rng: np.random.Generator | None = None,
+    ):
+        if int(n_states) < 1 or int(n_actions) < 1:
+            raise RunError(f"n_states and n_actions must be >= 1, got {n_states}, {n_actions}")
+        if arithmetic not in ("fixed", "float"):
+            raise RunError(f"arithmetic must be 'fixed' or 'float', got {arithmetic!r}")
+        if algorithm not in ("q", "sarsa"):
+            raise RunError(f"algorithm must be 'q' or 'sarsa', got {algorithm!r}")
+        if not 0.0 <= float(gamma) < 1.0:
+            raise RunError(f"gamma must be in [0, 1), got {gamma!r}")
+        if int(fp) < 1 or not 2 <= int(bits) <= 64:
+            raise RunError(f"fp must be >= 1 and bits in 2..64, got fp={fp!r}, bits={bits!r}")
+        self.n_states = int(n_states)
+        self.n_actions = int(n_actions)
+        self.alpha_schedule = alpha_from_dict(alpha)
+        self.gamma = float(gamma)
+        self.exploration = exploration if exploration is not None else EpsilonGreedy(0.3)
+        self.arithmetic = arithmetic
+        self.fp = int(fp)
+        self.bits = int(bits)
+        self.algorithm = algorithm
+        self.rng = rng if rng is not None else np.random.default_rng()
+        if isinstance(initial_policy, (int, np.integer)):
+            pol = [int(initial_policy)] * self.n_states
+        else:
+            pol = [int(a) for a in initial_policy]
+        if len(pol) != self.n_states or not all(1 <= a <= self.n_actions for a in pol):
+            raise RunError(
+                f"initial_policy must be one action in 1..{self.n_actions} or one per state "
+                f"({self.n_states}), got {initial_policy!r}"
+            )
+        self.initial_policy = pol
+        self.gamma_fp = to_fixed(self.gamma, self.fp)
+        S, A = self.n_states, self.n_actions
+        if self.fixed:
+            self._q = np.zeros((S, A), dtype=np.int64)
+            self._v = np.zeros(S, dtype=np.int64)
+        else:
+            self._q = np.zeros((S, A), dtype=np.float64)
+            self._v = np.zeros(S, dtype=np.float64)
+        self._policy = np.array(pol, dtype=np.int64) - 1
+        self.exploration_counts = np.zeros((S, A), dtype=np.int64)
+        self.frequentist_counts = np.zeros((S, A, S), dtype=np.int64)
+        self.step = 0
+        self.overflow_events: list[dict] = []
+
+    # ----------------------------------------------------------------- views
+    @property
+    def fixed(self) -> bool:
+        return self.arithmetic == "fixed"
+
+    @property
+    def q(self) -> np.ndarray:
+        """Q-matrix (S x A) in reward units, float64 (fixed point divided by FP)."""
+        return self._q / self.fp if self.fixed else self._q.copy()
+
+    @property
+    def q_raw(self) -> np.ndarray:
+        """Q-matrix as held: int64 fixed-point integers in fixed mode, float64 otherwise."""
+        return self._q.copy()
+
+    @property
+    def v(self) -> np.ndarray:
+        """V (length S) in reward units."""
+        return self._v / self.fp if self.fixed else self._v.copy()
+
+    @property
+    def v_raw(self) -> np.ndarray:
+        return self._v.copy()
+
+    @property
+    def policy(self) -> np.ndarray:
+        """The greedy policy, one 1-based action per state."""
+        return self._policy + 1
+
+    def _check(self, what: str, value, n: int) -> int:
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, np.integer))
+            or not 1 <= value <= n
+        ):
+            raise RunError(f"{what} must be an integer in 1..{n}, got {value!r}")
+        return int(value) - 1
+
+    # ----------------------------------------------------------------- Fig. 1
+    def select_action(self, s: int) -> tuple[int, str]:
+        """Exploitation/exploration strategy for state ``s``; returns (1-based action, label).
+
+        Always draws ``rng.random(3)`` (see the module docstring)."""
+        i = self._check("state", s, self.n_states)
+        u = self.rng.random(3)
+        return choose_action(u, self.exploration, self._policy[i] + 1, self.exploration_counts[i])
+
+    def update(self, s: int, a: int, r: float, sp: int, a_next: int | None = None) -> UpdateRecord:
+        """Q(s,a) update of Fig. 1 (eq. 9 or 10), then V(s), Policy(s), counts and alpha."""
+        i = self._check("state", s, self.n_states)
+        j = self._check("action", a, self.n_actions)
+        k = self._check("next state", sp, self.n_states)
+        if self.algorithm == "sarsa":
+            if a_next is None:
+                raise RunError("SARSA needs the next action a_next in update()")
+            jn = self._check("next action", a_next, self.n_actions)
+        r = float(r)
+        if not math.isfinite(r):
+            raise RunError(f"reward must be a finite number, got {r!r}")
+        self.step += 1
+        self.exploration_counts[i, j] += 1
+        self.frequentist_counts[i, j, k] += 1
+        visits = int(self.exploration_counts[i, j])
+        q_before = self.q[i].tolist()
+        target = self._q[k, jn] if self.algorithm == "sarsa" else self._v[k]
+        events: list[dict] = []
+        if self.fixed:
+            alpha_fp = self.alpha_schedule.alpha_fixed(self.step, visits, self.fp)
+            new, ov = q_update_fixed(
+                int(self._q[i, j]),
+                to_fixed(r, self.fp),
+                int(target),
+                alpha_fp,
+                self.gamma_fp,
+                self.fp,
+                self.bits,
+            )
+            alpha_used = alpha_fp / self.fp
+            for o in ov:
+                events.append({"step": self.step, "state": i + 1, "action": j + 1, **o.as_dict()})
+        else:
+            alpha_used = self.alpha_schedule.alpha(self.step, visits)
+            new = q_update_float(float(self._q[i, j]), r, float(target), alpha_used, self.gamma)
+        self._q[i, j] = new
+        row = self._q[i]
+        best = row.max()
+        self._v[i] = best
+        if row[self._policy[i]] != best:
+            self._policy[i] = int(np.argmax(row))
+        self.overflow_events.extend(events)
+        return UpdateRecord(
+            step=self.step,
+            s=i + 1,
+            a=j + 1,
+            r=r,
+            sp=k + 1,
+            a_next=a_next,
+            q_before=q_before,
+            q_after=self.q[i].tolist(),
+            alpha=alpha_used,
+            overflows=events,
+        )
+
+    # ----------------------------------------------------------------- checkpoints
+    def config(self) -> dict:
+        """The constructor parameters, JSON-able."""
+        return {
+            "n_states": self.n_states,
+            "n_actions": self.n_actions,
+            "alpha": self.alpha_schedule.to_dict(),
+            "gamma": self.gamma,
+            "exploration": self.exploration.to_dict(),
+            "arithmetic": self.arithmetic,
+            "fp": self.fp,
+            "bits": self.bits,
+            "initial_policy": list(self.initial_policy),
+            "algorithm": self.algorithm,
+        }
+
+    def state_dict(self) -> dict:
+        """Everything needed to resume bit for bit (including the generator's state), JSON-able."""
+        return {
+            "config": self.config(),
+            "q": self._q.tolist(),
+            "v": self._v.tolist(),
+            "policy": self.policy.tolist(),
+            "exploration_counts": self.exploration_counts.tolist(),
+            "frequentist_counts": self.frequentist_counts.tolist(),
+            "step": self.step,
+            "overflow_events": [dict(e) for e in self.overflow_events],
+            "rng": _jsonable(self.rng.bit_generator.state),
+        }
+
+    @classmethod
+    def from_state_dict(cls, d: dict) -> Learner:
+        """The learner a :meth:`state_dict` describes."""
+        try:
+            cfg = dict(d["config"])
+            st = d["rng"]
+            bitgen = getattr(np.random, st["bit_generator"])()
+            bitgen.state = st
+            cfg["exploration"] = exploration_from_dict(cfg["exploration"])
+            cfg["alpha"] = alpha_from_dict(cfg["alpha"])
+            n_states = cfg.pop("n_states")
+            n_actions = cfg.pop("n_actions")
+            learner = cls(n_states, n_actions, rng=np.random.Generator(bitgen), **cfg)
+            dtype = np.int64 if learner.fixed else np.float64
+            learner._q = np.array(d["q"], dtype=dtype).reshape(n_states, n_actions)
+            learner._v = np.array(d["v"], dtype=dtype).reshape(n_states)
+            learner._policy = np.array(d["policy"], dtype=np.int64).reshape(n_states) - 1
+            learner.exploration_counts = np.array(d["exploration_counts"], dtype=np.int64).reshape(
+                n_states, n_actions
+            )
+            learner.frequentist_counts = np.array(d["frequentist_counts"], dtype=np.int64).reshape(
+                n_states, n_actions, n_states
+            )
+            learner.step = int(d["step"])
+            learner.overflow_events = [dict(e) for e in d.get("overflow_events", [])]
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise RunError(f"learner checkpoint is incomplete or invalid: {exc}") from exc
+        return learner
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating):
+        return float(obj)
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    return obj
