@@ -22,9 +22,22 @@ from .ports import OUT_A, OUT_AB, OUT_ABC, OUT_AC, OUT_B, OUT_BC, OUT_C, S1, S2,
 __version__ = "0.1.0"
 
 __all__ = [
-    "Simulation", "Arena", "SimBrick", "Brick", "RobotSpec",
-    "OUT_A", "OUT_B", "OUT_C", "OUT_AB", "OUT_AC", "OUT_BC", "OUT_ABC",
-    "S1", "S2", "S3", "S4",
+    "Simulation",
+    "Arena",
+    "SimBrick",
+    "Brick",
+    "RobotSpec",
+    "OUT_A",
+    "OUT_B",
+    "OUT_C",
+    "OUT_AB",
+    "OUT_AC",
+    "OUT_BC",
+    "OUT_ABC",
+    "S1",
+    "S2",
+    "S3",
+    "S4",
     "__version__",
 ]
 

@@ -19,8 +19,22 @@ from .errors import NxtsimError
 __all__ = ["main", "build_parser"]
 
 #: the order commands are listed in ``nxtsim --help``; modules not named here follow alphabetically
-_ORDER = ["run", "view", "replay", "edit", "arenas", "controllers", "collect", "model", "solve",
-          "sweep", "analyze", "reproduce", "serve", "bench"]
+_ORDER = [
+    "run",
+    "view",
+    "replay",
+    "edit",
+    "arenas",
+    "controllers",
+    "collect",
+    "model",
+    "solve",
+    "sweep",
+    "analyze",
+    "reproduce",
+    "serve",
+    "bench",
+]
 
 
 def _command_modules() -> list:

@@ -7,9 +7,22 @@ Sensor ports are 0..3 (``S1`` = 0), as in NXC.
 from __future__ import annotations
 
 __all__ = [
-    "OUT_A", "OUT_B", "OUT_C", "OUT_AB", "OUT_AC", "OUT_BC", "OUT_ABC",
-    "S1", "S2", "S3", "S4",
-    "OUTPUT_PORTS", "SENSOR_PORTS", "expand_output", "output_name", "sensor_name",
+    "OUT_A",
+    "OUT_B",
+    "OUT_C",
+    "OUT_AB",
+    "OUT_AC",
+    "OUT_BC",
+    "OUT_ABC",
+    "S1",
+    "S2",
+    "S3",
+    "S4",
+    "OUTPUT_PORTS",
+    "SENSOR_PORTS",
+    "expand_output",
+    "output_name",
+    "sensor_name",
 ]
 
 OUT_A = 0
@@ -37,9 +50,18 @@ OUTPUT_PORTS: dict[int, tuple[int, ...]] = {
 }
 SENSOR_PORTS: tuple[int, ...] = (S1, S2, S3, S4)
 
-_OUT_NAMES = {v: k for k, v in {
-    "OUT_A": OUT_A, "OUT_B": OUT_B, "OUT_C": OUT_C, "OUT_AB": OUT_AB,
-    "OUT_AC": OUT_AC, "OUT_BC": OUT_BC, "OUT_ABC": OUT_ABC}.items()}
+_OUT_NAMES = {
+    v: k
+    for k, v in {
+        "OUT_A": OUT_A,
+        "OUT_B": OUT_B,
+        "OUT_C": OUT_C,
+        "OUT_AB": OUT_AB,
+        "OUT_AC": OUT_AC,
+        "OUT_BC": OUT_BC,
+        "OUT_ABC": OUT_ABC,
+    }.items()
+}
 
 
 def output_name(port: int) -> str:

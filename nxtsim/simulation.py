@@ -1,0 +1,230 @@
+"""The Simulation API and ``SimBrick``, the Brick API on the physics world (DESIGN.md section 4).
+
+>>> import nxtsim
+>>> sim = nxtsim.Simulation(arena="A", seed=0)
+>>> b = sim.brick
+>>> b.on_fwd(nxtsim.OUT_BC, 80); b.wait(250)
+>>> b.motor_rotation_count(nxtsim.OUT_B) > 0
+True
+"""
+
+from __future__ import annotations
+
+import zlib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .arena import Arena, Pose
+from .devices import MODE_BRAKE, MODE_COAST, MODE_ON, Motor
+from .errors import PortError
+from .ports import OUTPUT_PORTS, output_name, sensor_name
+from .robot import RobotSpec
+from .world import World
+
+__all__ = ["Simulation", "SimBrick", "child_rng"]
+
+
+def child_rng(seed: int, purpose: str) -> np.random.Generator:
+    """An independent generator for one purpose ("physics", "learner", ...) derived from ``seed``.
+
+    One seed drives everything (DESIGN.md section 6); each part draws from its own stream so that,
+    say, reading the sonar more often does not change the exploration of the learner.
+    """
+    return np.random.default_rng([int(seed) & 0xFFFFFFFF, zlib.crc32(purpose.encode())])
+
+
+class SimBrick:
+    """The Brick API (NXC-flavoured, integers in and out) on a simulated robot."""
+
+    def __init__(self, sim: Simulation):
+        self._sim = sim
+        world = sim.world
+        spec = sim.spec
+        self._motors: dict[int, Motor] = {
+            spec.left_motor: world.left_motor,
+            spec.right_motor: world.right_motor,
+        }
+        self._spec = spec
+        self._world = world
+        self._noise_rng = child_rng(sim.seed, "motor-noise")
+        self.commands = 0  # Brick calls so far, for statistics
+
+    # --------------------------------------------------------------- motors
+    def _motors_of(self, port: int) -> list[Motor]:
+        try:
+            singles = OUTPUT_PORTS[port]
+        except (KeyError, TypeError):
+            raise PortError(
+                f"output port {port!r} does not exist: use OUT_A, OUT_B, OUT_C, OUT_AB, "
+                "OUT_AC, OUT_BC or OUT_ABC"
+            ) from None
+        motors = [self._motors[p] for p in singles if p in self._motors]
+        if len(motors) != len(singles):
+            missing = [output_name(p) for p in singles if p not in self._motors]
+            raise PortError(
+                f"nothing is attached to {', '.join(missing)}: this robot's motors are on "
+                f"{output_name(self._spec.left_motor)} (left wheel) and "
+                f"{output_name(self._spec.right_motor)} (right wheel)"
+            )
+        return motors
+
+    def _power(self, port: int, power: int, sign: int) -> None:
+        if (
+            isinstance(power, bool)
+            or not isinstance(power, (int, np.integer))
+            or not -100 <= power <= 100
+        ):
+            raise PortError(
+                f"power for {output_name(port)} must be an integer in -100..100, got {power!r}"
+            )
+        sigma = self._spec.motor_noise
+        for m in self._motors_of(port):
+            noise = 1.0 + sigma * self._noise_rng.standard_normal() if sigma else 1.0
+            m.command(sign * int(power), MODE_ON, noise)
+
+    def on_fwd(self, port: int, power: int) -> None:
+        """Run the motor(s) on ``port`` forward at ``power`` % (NXC ``OnFwd``)."""
+        self._power(port, power, 1)
+
+    def on_rev(self, port: int, power: int) -> None:
+        """Run the motor(s) on ``port`` backward at ``power`` % (NXC ``OnRev``)."""
+        self._power(port, power, -1)
+
+    def off(self, port: int) -> None:
+        """Brake the motor(s) on ``port`` (NXC ``Off``)."""
+        for m in self._motors_of(port):
+            m.command(0, MODE_BRAKE)
+
+    def coast(self, port: int) -> None:
+        """Let the motor(s) on ``port`` run freely (NXC ``Coast``/``Float``)."""
+        for m in self._motors_of(port):
+            m.command(0, MODE_COAST)
+
+    def motor_rotation_count(self, port: int) -> int:
+        """Whole degrees since the last reset of the motor on a single port."""
+        motors = self._motors_of(port)
+        if len(motors) != 1:
+            raise PortError(
+                f"motor_rotation_count needs a single port (OUT_A, OUT_B or OUT_C), got {output_name(port)}"
+            )
+        return motors[0].rotation_count()
+
+    def reset_rotation_count(self, port: int) -> None:
+        """Zero the rotation count of the motor(s) on ``port``."""
+        for m in self._motors_of(port):
+            m.reset()
+
+    # --------------------------------------------------------------- time
+    def wait(self, ms: int) -> None:
+        """Advance simulated time by ``ms`` milliseconds."""
+        if isinstance(ms, bool) or not isinstance(ms, (int, np.integer)) or ms < 0:
+            raise PortError(f"wait needs a whole number of milliseconds >= 0, got {ms!r}")
+        self._world.advance(ms)
+
+    def current_tick(self) -> int:
+        """Milliseconds of simulated time since the start."""
+        return int(self._world.time_ms)
+
+    # --------------------------------------------------------------- sensors
+    def sensor(self, port: int) -> int:
+        """A touch sensor: 1 pressed, 0 released."""
+        spec = self._spec
+        if port == spec.left_bumper:
+            return self._world.bumpers()[0]
+        if port == spec.right_bumper:
+            return self._world.bumpers()[1]
+        if port == spec.ultrasonic:
+            raise PortError(
+                f"{sensor_name(port)} has the ultrasonic sensor: read it with sensor_us({sensor_name(port)})"
+            )
+        raise PortError(self._no_sensor(port))
+
+    def sensor_us(self, port: int) -> int:
+        """The ultrasonic sensor: integer cm, 255 when there is no echo."""
+        if port != self._spec.ultrasonic:
+            if port in (self._spec.left_bumper, self._spec.right_bumper):
+                raise PortError(
+                    f"{sensor_name(port)} has a touch sensor, not the ultrasonic sensor: read it with sensor({sensor_name(port)})"
+                )
+            raise PortError(self._no_sensor(port))
+        return self._world.sonar_reading()
+
+    def _no_sensor(self, port: int) -> str:
+        s = self._spec
+        return (
+            f"nothing is attached to sensor port {sensor_name(port)}: this robot has the left "
+            f"bumper on {sensor_name(s.left_bumper)}, the right bumper on {sensor_name(s.right_bumper)} "
+            f"and the ultrasonic sensor on {sensor_name(s.ultrasonic)}"
+        )
+
+    def battery_level(self) -> int:
+        """Battery voltage in mV, in ~14 mV steps."""
+        return self._world.battery.level_mv()
+
+    def sensor_values(self) -> dict[int, int | None]:
+        """Every sensor port's value as a log shows it (None where nothing is attached).
+
+        Not part of the NXC API: the run log calls it. Reading the sonar here samples it like a read.
+        """
+        s = self._spec
+        values: dict[int, int | None] = {0: None, 1: None, 2: None, 3: None}
+        left, right = self._world.bumpers()
+        values[s.left_bumper] = left
+        values[s.right_bumper] = right
+        return values
+
+
+class Simulation:
+    """A simulated NXT robot in an arena: ``sim.brick`` is its Brick, time moves by ``brick.wait``.
+
+    Parameters
+    ----------
+    arena:
+        A built-in arena name (``"A"``, ``"B"``, ``"C"``), the path of an arena file, or an Arena.
+    seed:
+        Drives every random part: motor and sensor noise here, exploration in the learners.
+    robot:
+        A :class:`RobotSpec`, a dict of overrides, a robot TOML file, or None for the default
+        robot (with the arena file's ``[robot]`` overrides applied).
+    """
+
+    def __init__(
+        self,
+        arena: str | Path | Arena = "A",
+        seed: int = 0,
+        robot: RobotSpec | dict[str, Any] | str | Path | None = None,
+    ):
+        self.arena = arena if isinstance(arena, Arena) else Arena.load(arena)
+        self.seed = int(seed)
+        if isinstance(robot, RobotSpec):
+            spec = robot
+        elif isinstance(robot, dict):
+            spec = RobotSpec.from_dict({**self.arena.robot, **robot})
+        elif robot is not None:
+            spec = RobotSpec.load(robot)
+        else:
+            spec = RobotSpec.from_dict(
+                self.arena.robot, source=f"{self.arena.source or self.arena.name} [robot]"
+            )
+        self.spec = spec
+        self.world = World(self.arena, spec, child_rng(self.seed, "physics"))
+        self.brick = SimBrick(self)
+
+    def place_robot(self, x: float, y: float, heading: float = 90.0) -> None:
+        """Put the robot's axle centre at (x, y) cm, facing ``heading`` degrees (0 = +x, CCW)."""
+        self.world.place_robot(Pose(float(x), float(y), float(heading)))
+
+    def robot_pose(self) -> tuple[float, float, float]:
+        """(x_cm, y_cm, heading_deg) of the axle centre — simulator only."""
+        return self.world.pose()
+
+    def set_battery(self, volts: float) -> None:
+        """Fit batteries of ``volts`` open-circuit voltage (9.4 fresh, ~7 low)."""
+        self.world.battery.set_voltage(volts)
+
+    @property
+    def time_ms(self) -> float:
+        """Simulated time since the start (ms)."""
+        return self.world.time_ms

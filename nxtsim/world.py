@@ -1,0 +1,295 @@
+"""The physics world: a pymunk space built from an Arena, the robot's body, its wheels, the clock.
+
+Top-down 2D in centimetres, kilograms and seconds (forces in kg cm/s^2 = 0.01 N). Each drive wheel
+is held to the floor by its own friction limit: a kinematic *drive body* moves as the wheels would
+carry the chassis if they did not slip, and a pivot joint at each wheel's contact point ties the
+chassis to it with ``max_bias = 0`` and ``max_force = mu x the wheel's normal load``. Against a wall
+the joints saturate, the chassis stays put, the wheels slip and the encoders keep counting — the
+situation that made the paper add bumper penalties (4.3.1).
+
+Time advances only through :meth:`World.advance`: fixed substeps (``substep_ms``) for pymunk, and the
+wheel constraints updated at the coarser motor tick (``motor_tick_ms``), so that Python stays out of
+the substep loop (DESIGN.md section 6).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+
+try:  # pymunk's C layer: Space.step's Python wrapper costs as much as the C step itself
+    from pymunk._chipmunk import lib as _cp
+except ImportError:  # pragma: no cover - a pymunk without the cffi module layout
+    _cp = None
+
+from .arena import Arena, Pose
+from .devices import MODE_COAST, Battery, Motor, Ultrasonic
+from .robot import RobotSpec
+
+__all__ = ["World", "ROBOT_GROUP"]
+
+G_CM_S2 = 981.0  # gravity, cm/s^2
+WALL_RADIUS_CM = 0.5  # collision radius of the enclosure's edges
+ROBOT_GROUP = 1  # shape-filter group of the robot's own shapes (the sonar ignores them)
+_CAT_WALL = 0b01
+_CAT_ROBOT = 0b10
+
+
+class World:
+    """A pymunk space with the arena's solids and one robot; owns simulated time."""
+
+    def __init__(self, arena: Arena, spec: RobotSpec, rng: np.random.Generator):
+        self.arena = arena
+        self.spec = spec
+        self.rng = rng
+        self.time_ms = 0.0
+        self._physics_ms = 0.0
+        self.space = space = pymunk.Space()
+        space.iterations = 10
+        space.collision_slop = 0.05  # cm
+        self._build_arena(arena)
+        self._build_robot(spec)
+        self.left_motor = Motor(spec, spec.motor_gain_left)
+        self.right_motor = Motor(spec, spec.motor_gain_right, spec.motor_deadband_extra_right_v)
+        self.battery = Battery(spec)
+        self.sonar = Ultrasonic(spec, rng)
+        self._sonar_filter = pymunk.ShapeFilter(group=ROBOT_GROUP)
+        self._wall_filter = pymunk.ShapeFilter(mask=_CAT_WALL)
+        self._touch_cache_ms = -1.0
+        self._touch = (0, 0)
+        self._deg_to_cm = spec.wheel_circumference_cm / 360.0
+        self._substep_s = spec.substep_ms / 1000.0
+        self.place_robot(arena.start)
+
+    # ------------------------------------------------------------------ construction
+    def _build_arena(self, arena: Arena) -> None:
+        static = self.space.static_body
+        shapes = []
+        enc = arena.enclosure
+        for i in range(len(enc)):
+            seg = pymunk.Segment(static, enc[i], enc[(i + 1) % len(enc)], WALL_RADIUS_CM)
+            shapes.append(seg)
+        for poly in arena.solid_polygons():
+            shapes.append(pymunk.Poly(static, poly))
+        for s in shapes:
+            s.friction = self.spec.wall_friction
+            s.elasticity = 0.0
+            s.filter = pymunk.ShapeFilter(categories=_CAT_WALL)
+        self.space.add(*shapes)
+        self.wall_shapes = shapes
+
+    def _build_robot(self, spec: RobotSpec) -> None:
+        cog_x = spec.caster_x_cm * (1.0 - spec.axle_load_fraction)  # weight split axle/caster
+        length = spec.bumper_x_cm - spec.chassis_back_cm
+        width = 2 * spec.chassis_half_width_cm
+        moment = spec.mass_kg * (length**2 + width**2) / 12.0
+        body = pymunk.Body(spec.mass_kg, moment)
+        body.center_of_gravity = (cog_x, 0.0)
+        hw = spec.chassis_half_width_cm
+        chassis = pymunk.Poly(
+            body,
+            [
+                (spec.chassis_back_cm, -hw),
+                (spec.chassis_front_cm, -hw),
+                (spec.chassis_front_cm, hw),
+                (spec.chassis_back_cm, hw),
+            ],
+        )
+        bx, bw = spec.bumper_x_cm, spec.bumper_half_width_cm
+        wa = math.radians(spec.bumper_wing_angle_deg)
+        wing_dx, wing_dy = spec.bumper_wing_cm * math.cos(wa), spec.bumper_wing_cm * math.sin(wa)
+        self.bumper_points = [
+            (bx - wing_dx, bw + wing_dy),
+            (bx, bw),
+            (bx, -bw),
+            (bx - wing_dx, -bw - wing_dy),
+        ]
+        bar_r = 0.4
+        bar = pymunk.Segment(body, (bx, bw), (bx, -bw), bar_r)
+        wing_l = pymunk.Segment(body, (bx, bw), self.bumper_points[0], bar_r)
+        wing_r = pymunk.Segment(body, (bx, -bw), self.bumper_points[3], bar_r)
+        arm = pymunk.Poly(
+            body, [(spec.chassis_front_cm, -2), (bx, -2), (bx, 2), (spec.chassis_front_cm, 2)]
+        )
+        self.bumper_shapes = (bar, wing_l, wing_r)
+        self.robot_shapes = (chassis, arm, bar, wing_l, wing_r)
+        robot_filter = pymunk.ShapeFilter(group=ROBOT_GROUP, categories=_CAT_ROBOT)
+        for s in self.robot_shapes:
+            s.friction = spec.wall_friction
+            s.elasticity = 0.0
+            s.filter = robot_filter
+        drive = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        half = spec.track_cm / 2
+        wheel_force = spec.wheel_mu * spec.mass_kg * spec.axle_load_fraction / 2 * G_CM_S2
+        self.wheel_joints = []
+        for y in (half, -half):
+            j = pymunk.PivotJoint(drive, body, (0.0, y), (0.0, y))
+            j.max_bias = 0.0
+            j.max_force = wheel_force
+            j.collide_bodies = False
+            self.wheel_joints.append(j)
+        caster = pymunk.PivotJoint(
+            self.space.static_body, body, (0.0, 0.0), (spec.caster_x_cm, 0.0)
+        )
+        caster.max_bias = 0.0
+        caster.max_force = (
+            spec.caster_rolling_mu * spec.mass_kg * (1 - spec.axle_load_fraction) * G_CM_S2
+        )
+        self._caster = caster
+        self.body, self.drive = body, drive
+        self.space.add(body, drive, *self.robot_shapes, *self.wheel_joints, caster)
+        self.space.step(1e-6)  # let pymunk run its one-off checks before the C layer is used
+        if _cp is not None:
+            self._c_space, self._c_body, self._c_drive = self.space._space, body._body, drive._body
+
+    # ------------------------------------------------------------------ robot pose
+    def place_robot(self, pose: Pose) -> None:
+        """Put the robot at ``pose`` (cm, degrees), at rest."""
+        b = self.body
+        b.position = (pose.x, pose.y)
+        b.angle = math.radians(pose.heading)
+        b.velocity = (0.0, 0.0)
+        b.angular_velocity = 0.0
+        self.left_motor.speed_dps = self.right_motor.speed_dps = 0.0
+        self._sync_drive(0.0, 0.0)
+        self.space.reindex_shapes_for_body(b)
+        self._touch_cache_ms = -1.0
+
+    def pose(self) -> tuple[float, float, float]:
+        """(x cm, y cm, heading degrees in [0, 360)) of the axle centre."""
+        x, y = self.body.position
+        return (x, y, math.degrees(self.body.angle) % 360.0)
+
+    # ------------------------------------------------------------------ time
+    def _sync_drive(self, v_left: float, v_right: float) -> None:
+        """Lay the drive body on the chassis and give it the motion the wheels ask for."""
+        v = 0.5 * (v_left + v_right)
+        omega = (v_right - v_left) / self.spec.track_cm
+        if _cp is not None:
+            cb, cd = self._c_body, self._c_drive
+            pos = _cp.cpBodyGetPosition(cb)
+            angle = _cp.cpBodyGetAngle(cb)
+            _cp.cpBodySetPosition(cd, (pos.x, pos.y))
+            _cp.cpBodySetAngle(cd, angle)
+            _cp.cpBodySetVelocity(cd, (v * math.cos(angle), v * math.sin(angle)))
+            _cp.cpBodySetAngularVelocity(cd, omega)
+            return
+        body, drive = self.body, self.drive
+        angle = body.angle
+        drive.position = body.position
+        drive.angle = angle
+        drive.velocity = (v * math.cos(angle), v * math.sin(angle))
+        drive.angular_velocity = omega
+
+    def advance(self, ms: float) -> None:
+        """Run the world for ``ms`` milliseconds of simulated time."""
+        if ms <= 0:
+            return
+        spec = self.spec
+        tick_ms = spec.motor_tick_ms
+        sub_ms = spec.substep_ms
+        sub_s = self._substep_s
+        if _cp is not None:
+            c_space = self._c_space
+            c_step = _cp.cpSpaceStep
+
+            def step(dt: float) -> None:  # no post-step callbacks are ever registered here
+                c_step(c_space, dt)
+        else:  # pragma: no cover
+            step = self.space.step
+        left, right, battery = self.left_motor, self.right_motor, self.battery
+        to_cm = self._deg_to_cm
+        end = self.time_ms + ms
+        idle = spec.brick_current_a
+        while self.time_ms < end - 1e-9:
+            into_tick = self.time_ms % tick_ms
+            dt = min(tick_ms - into_tick, end - self.time_ms)
+            volts = battery.voltage
+            vl = left.advance(dt, volts) * to_cm
+            vr = right.advance(dt, volts) * to_cm
+            battery.drain(idle + left.current_a(spec) + right.current_a(spec), dt)
+            self._sync_drive(vl, vr)
+            self.time_ms += dt
+            target = self.time_ms + 1e-9
+            while self._physics_ms + sub_ms <= target:
+                step(sub_s)
+                self._physics_ms += sub_ms
+
+    # ------------------------------------------------------------------ sensors
+    def bumpers(self) -> tuple[int, int]:
+        """(left, right) bumper switches: 1 where a solid presses that half of the bar.
+
+        The bar is one piece across the front, wider than the wheels, with wings angled back; a
+        contact left of ``-bumper_overlap_cm`` presses the left switch, right of ``+overlap`` the
+        right one, in between both (DESIGN.md section 5).
+        """
+        if self._touch_cache_ms == self.time_ms:
+            return self._touch
+        spec = self.spec
+        left = right = 0
+        overlap = spec.bumper_overlap_cm
+        body = self.body
+        travel = spec.bumper_travel_cm
+        bb = self.bumper_shapes[0].bb
+        for wing in self.bumper_shapes[1:]:
+            bb = bb.merge(wing.bb)
+        bb = pymunk.BB(bb.left - travel, bb.bottom - travel, bb.right + travel, bb.top + travel)
+        if not self.space.bb_query(bb, self._wall_filter):
+            self._touch = (0, 0)
+            self._touch_cache_ms = self.time_ms
+            return self._touch
+        for shape in self.bumper_shapes:
+            for hit in self.space.shape_query(shape):
+                for p in hit.contact_point_set.points:
+                    if p.distance > travel:
+                        continue
+                    y = body.world_to_local(p.point_a).y
+                    if y > -overlap:
+                        left = 1
+                    if y < overlap:
+                        right = 1
+        self._touch = (left, right)
+        self._touch_cache_ms = self.time_ms
+        return self._touch
+
+    def sonar_reading(self) -> int:
+        """The ultrasonic sensor's reading now (cm, 255 = no echo), held between its samples."""
+        sonar = self.sonar
+        period = self.spec.sonar_period_ms
+        sample_ms = (self.time_ms // period) * period
+        if sonar.last_sample_ms is not None and sample_ms <= sonar.last_sample_ms:
+            return sonar.held
+        spec = self.spec
+        body = self.body
+        origin = body.local_to_world((spec.sonar_x_cm, spec.sonar_y_cm))
+        echoes = []
+        reach = spec.sonar_range_cm + 60.0
+        query = self.space.segment_query_first
+        filt = self._sonar_filter
+        for a in sonar.ray_angles:
+            ang = body.angle + a
+            dx, dy = math.cos(ang), math.sin(ang)
+            hit = query(origin, (origin.x + dx * reach, origin.y + dy * reach), 0.0, filt)
+            if hit is not None:
+                d = hit.alpha * reach
+                n = hit.normal
+                echoes.append((d, -(n.x * dx + n.y * dy)))
+        return sonar.measure(echoes, sample_ms)
+
+    def penetration_cm(self) -> float:
+        """How deep (cm) the robot's shapes sink into any wall or obstacle now (0 if none)."""
+        deepest = 0.0
+        for shape in self.robot_shapes:
+            for hit in self.space.shape_query(shape):
+                if hit.shape is None or hit.shape.body is self.body:
+                    continue
+                for p in hit.contact_point_set.points:
+                    deepest = max(deepest, -p.distance)
+        return deepest
+
+    def coast_all(self) -> None:
+        """Cut the power of both motors."""
+        self.left_motor.command(0, MODE_COAST)
+        self.right_motor.command(0, MODE_COAST)
