@@ -1,0 +1,434 @@
+"""The frequentist model of the robot (paper 4.3.2) and value iteration on it (paper 3.1).
+
+**Model.** From a log of steps (s, a, s', R), ideally with actions drawn uniformly at random as the
+paper's data-collection program did, the counts N(s, a, s') give the transition function
+``T(s, a, s') = N(s, a, s') / sum_s' N(s, a, s')`` and the rewards give, per (s, a, s'), the mean
+R(s, a, s') and its spread (the sample standard deviation, 0 for a single sample).
+
+*Pairs (s, a) never seen* carry no information. They are modelled as a **self-loop with reward 0**
+(T(s, a, s) = 1, R = 0) and flagged in :attr:`FrequentistModel.unseen`; ``nxtsim model`` and
+``nxtsim solve`` list them, so a user knows which rows of Q* are an artefact. A never-seen s' of a
+seen (s, a) simply has T = 0 (its reward entry is 0 and unused).
+
+**Value iteration** iterates ``Q_k(s,a) = sum_s' T(s,a,s') (R(s,a,s') + gamma V_{k-1}(s'))`` (eq. 2
+with eq. 5) and ``V_k(s) = max_a Q_k(s,a)`` (eq. 3) until the largest change is below ``tol``. The
+optimal policy (eq. 4) is given as a *set* of actions per state: every action whose Q* is within
+``tie_tol`` of the best. The default ``tie_tol`` is 1 % of the largest possible value,
+``0.01 * max|R| / (1 - gamma)`` (0.1 reward units for wander-1 at gamma 0.9): an estimated model
+never gives exact ties, and a difference that small is below what the counts can resolve; this is
+how Table 5's "s4 -> a2 or a3" shows up. Pass ``tie_tol=0`` for exact ties only (up to the
+remaining convergence error, ``2 tol / (1 - gamma)``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ModelError
+from ..learning.policy import ExpectedPolicy, parse_label
+
+__all__ = [
+    "FrequentistModel",
+    "Solution",
+    "value_iteration",
+    "policy_values",
+    "regret",
+    "default_tie_tol",
+    "MODEL_FORMAT_VERSION",
+]
+
+MODEL_FORMAT_VERSION = 1
+_REQUIRED_COLUMNS = ("s", "a", "sp", "reward")
+
+
+@dataclass
+class FrequentistModel:
+    """Counts and reward statistics of (s, a, s'); everything else is derived from them.
+
+    Arrays are 0-based: ``counts[s-1, a-1, sp-1]`` counts the 1-based transition (s, a, s').
+    """
+
+    counts: np.ndarray  # (S, A, S') int64
+    reward_sum: np.ndarray  # (S, A, S') float64: sum of R over the samples
+    reward_sq_sum: np.ndarray  # (S, A, S') float64: sum of R**2
+    provenance: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.counts = np.asarray(self.counts, dtype=np.int64)
+        self.reward_sum = np.asarray(self.reward_sum, dtype=np.float64)
+        self.reward_sq_sum = np.asarray(self.reward_sq_sum, dtype=np.float64)
+        if self.counts.ndim != 3 or self.counts.shape[0] != self.counts.shape[2]:
+            raise ModelError(f"counts must have shape (S, A, S), got {self.counts.shape}")
+        for name in ("reward_sum", "reward_sq_sum"):
+            if getattr(self, name).shape != self.counts.shape:
+                raise ModelError(
+                    f"{name} must have the shape of counts {self.counts.shape}, "
+                    f"got {getattr(self, name).shape}"
+                )
+        if (self.counts < 0).any():
+            raise ModelError("counts must be >= 0")
+        self.provenance = dict(self.provenance)
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def n_states(self) -> int:
+        return int(self.counts.shape[0])
+
+    @property
+    def n_actions(self) -> int:
+        return int(self.counts.shape[1])
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.counts.sum())
+
+    @property
+    def unseen(self) -> np.ndarray:
+        """(S, A) bool: pairs never observed (modelled as a self-loop with reward 0)."""
+        return self.counts.sum(axis=2) == 0
+
+    @property
+    def T(self) -> np.ndarray:  # noqa: N802 - the paper's name
+        """Transition function T(s, a, s') (S, A, S'), rows summing to 1."""
+        n = self.counts.sum(axis=2, keepdims=True)
+        t = np.divide(self.counts, n, out=np.zeros(self.counts.shape), where=n > 0)
+        s_idx, a_idx = np.nonzero(self.unseen)
+        t[s_idx, a_idx, s_idx] = 1.0
+        return t
+
+    @property
+    def reward_mean(self) -> np.ndarray:
+        """R(s, a, s') (S, A, S'): the mean reward of the samples, 0 where there are none."""
+        return np.divide(
+            self.reward_sum, self.counts, out=np.zeros(self.counts.shape), where=self.counts > 0
+        )
+
+    @property
+    def reward_std(self) -> np.ndarray:
+        """Sample standard deviation of R(s, a, s') (0 with fewer than two samples)."""
+        n = self.counts
+        mean = self.reward_mean
+        var = np.divide(self.reward_sq_sum - n * mean**2, n - 1, out=np.zeros(n.shape), where=n > 1)
+        return np.sqrt(np.maximum(var, 0.0))
+
+    @property
+    def expected_reward(self) -> np.ndarray:
+        """R(s, a) = sum_s' T(s,a,s') R(s,a,s') (eq. 5), shape (S, A)."""
+        return (self.T * self.reward_mean).sum(axis=2)
+
+    @property
+    def state_distribution(self) -> np.ndarray:
+        """How often each state was the current state in the data (S,), summing to 1 (uniform if
+        there are no data): the start distribution of simulated runs and the regret's weights."""
+        n = self.counts.sum(axis=(1, 2)).astype(np.float64)
+        return n / n.sum() if n.sum() > 0 else np.full(self.n_states, 1.0 / self.n_states)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_counts(
+        cls,
+        counts,
+        reward_sum=None,
+        reward_sq_sum=None,
+        *,
+        reward_mean=None,
+        provenance: dict | None = None,
+    ) -> FrequentistModel:
+        """A model from counts and either reward sums or a per-(s,a,s') mean reward (spread 0)."""
+        counts = np.asarray(counts, dtype=np.int64)
+        if reward_sum is None:
+            if reward_mean is None:
+                raise ModelError("from_counts needs reward_sum or reward_mean")
+            mean = np.broadcast_to(np.asarray(reward_mean, dtype=np.float64), counts.shape)
+            reward_sum = mean * counts
+            reward_sq_sum = mean**2 * counts
+        if reward_sq_sum is None:
+            safe = np.maximum(counts, 1)
+            reward_sq_sum = np.asarray(reward_sum) ** 2 / safe
+        prov = {"source": "counts", "steps": int(counts.sum())}
+        prov.update(provenance or {})
+        return cls(counts, reward_sum, reward_sq_sum, prov)
+
+    @classmethod
+    def from_transitions(
+        cls, s, a, sp, r, n_states: int, n_actions: int, provenance: dict | None = None
+    ) -> FrequentistModel:
+        """A model from 1-based arrays of (s, a, s') and rewards, one entry per step."""
+        s = np.asarray(s, dtype=np.int64) - 1
+        a = np.asarray(a, dtype=np.int64) - 1
+        sp = np.asarray(sp, dtype=np.int64) - 1
+        r = np.asarray(r, dtype=np.float64)
+        for name, arr, n in (("s", s, n_states), ("a", a, n_actions), ("sp", sp, n_states)):
+            if arr.size and (arr.min() < 0 or arr.max() >= n):
+                raise ModelError(
+                    f"{name} values must be in 1..{n}, got {arr.min() + 1}..{arr.max() + 1}"
+                )
+        shape = (n_states, n_actions, n_states)
+        flat = np.ravel_multi_index((s, a, sp), shape) if s.size else np.zeros(0, dtype=np.int64)
+        size = n_states * n_actions * n_states
+        counts = np.bincount(flat, minlength=size).reshape(shape)
+        rsum = np.bincount(flat, weights=r, minlength=size).reshape(shape)
+        rsq = np.bincount(flat, weights=r * r, minlength=size).reshape(shape)
+        prov = {"source": "transitions", "steps": int(s.size)}
+        prov.update(provenance or {})
+        return cls(counts, rsum, rsq, prov)
+
+    @classmethod
+    def from_steps_csv(
+        cls,
+        path: str | os.PathLike,
+        task: str | None = None,
+        *,
+        n_states: int | None = None,
+        n_actions: int | None = None,
+    ) -> FrequentistModel:
+        """A model from a run's ``steps.csv`` (simulator or real brick; columns by name, extra
+        columns ignored). Sizes come from ``task`` (see :mod:`nxtsim.analysis.tasks`), from
+        ``n_states``/``n_actions``, or else from the largest labels seen. A ``summary.json`` beside
+        the file supplies arena and seed for the provenance."""
+        path = Path(path)
+        if task is not None:
+            from .tasks import task_info
+
+            info = task_info(task)
+            n_states = n_states or info.n_states
+            n_actions = n_actions or info.n_actions
+            task = info.name
+        try:
+            fh = open(path, newline="")
+        except OSError as exc:
+            raise ModelError(f"{path}: cannot read the steps file ({exc.strerror})") from exc
+        rows_s, rows_a, rows_sp, rows_r = [], [], [], []
+        with fh:
+            reader = csv.DictReader(fh)
+            if reader.fieldnames is None:
+                raise ModelError(
+                    f"{path}: empty file, expected a header with columns s,a,sp,reward"
+                )
+            missing = [c for c in _REQUIRED_COLUMNS if c not in reader.fieldnames]
+            if missing:
+                raise ModelError(
+                    f"{path}: line 1: missing column(s) {', '.join(missing)}; a steps.csv needs "
+                    f"{', '.join(_REQUIRED_COLUMNS)} (found: {', '.join(reader.fieldnames)})"
+                )
+            for row in reader:
+                line = reader.line_num
+                for col, prefix, out in (
+                    ("s", "s", rows_s),
+                    ("a", "a", rows_a),
+                    ("sp", "s", rows_sp),
+                ):
+                    try:
+                        out.append(parse_label(row[col] or "", prefix))
+                    except ValueError as exc:
+                        raise ModelError(f"{path}: line {line}, column {col!r}: {exc}") from None
+                try:
+                    rv = float(row["reward"])
+                    if not np.isfinite(rv):
+                        raise ValueError
+                except (TypeError, ValueError):
+                    raise ModelError(
+                        f"{path}: line {line}, column 'reward': {row['reward']!r} is not a number"
+                    ) from None
+                rows_r.append(rv)
+                for col, lim, what in (
+                    ("s", n_states, "states"),
+                    ("sp", n_states, "states"),
+                    ("a", n_actions, "actions"),
+                ):
+                    v = {"s": rows_s, "sp": rows_sp, "a": rows_a}[col][-1]
+                    if lim is not None and v > lim:
+                        raise ModelError(
+                            f"{path}: line {line}, column {col!r}: {row[col]!r} is out of range; "
+                            f"the task has {lim} {what}"
+                        )
+        if not rows_s:
+            raise ModelError(f"{path}: no steps in the file")
+        n_states = n_states or max(max(rows_s), max(rows_sp))
+        n_actions = n_actions or max(rows_a)
+        prov = {
+            "source": str(path),
+            "task": task,
+            "steps": len(rows_s),
+            "arena": None,
+            "seed": None,
+        }
+        summary = path.with_name("summary.json")
+        if summary.exists():
+            try:
+                info = json.loads(summary.read_text())
+                prov["arena"] = info.get("arena")
+                prov["seed"] = info.get("seed")
+                prov["task"] = prov["task"] or info.get("task")
+            except (OSError, ValueError, AttributeError):
+                pass
+        return cls.from_transitions(rows_s, rows_a, rows_sp, rows_r, n_states, n_actions, prov)
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write a ``.npz`` file holding the counts, reward sums and the provenance (JSON)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        prov = dict(self.provenance)
+        prov["counts"] = self.n_samples
+        np.savez_compressed(
+            path,
+            format_version=np.array(MODEL_FORMAT_VERSION),
+            counts=self.counts,
+            reward_sum=self.reward_sum,
+            reward_sq_sum=self.reward_sq_sum,
+            provenance=np.array(json.dumps(prov, default=str)),
+        )
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> FrequentistModel:
+        """Read a model written by :meth:`save`; a ModelError names the file and what is wrong."""
+        path = Path(path)
+        try:
+            data = np.load(path, allow_pickle=False)
+        except FileNotFoundError:
+            raise ModelError(
+                f"{path}: no such model file (make one with nxtsim collect or model)"
+            ) from None
+        except (OSError, ValueError) as exc:
+            raise ModelError(f"{path}: not a model file (.npz written by nxtsim): {exc}") from None
+        with data:
+            need = ("format_version", "counts", "reward_sum", "reward_sq_sum", "provenance")
+            missing = [k for k in need if k not in data.files]
+            if missing:
+                raise ModelError(
+                    f"{path}: not an nxtsim model, missing field(s) {', '.join(missing)}"
+                )
+            version = int(data["format_version"])
+            if version != MODEL_FORMAT_VERSION:
+                raise ModelError(
+                    f"{path}: format_version {version} is not supported (this nxtsim reads "
+                    f"{MODEL_FORMAT_VERSION})"
+                )
+            try:
+                prov = json.loads(str(data["provenance"]))
+            except ValueError as exc:
+                raise ModelError(f"{path}: field 'provenance' is not JSON: {exc}") from None
+            try:
+                return cls(data["counts"], data["reward_sum"], data["reward_sq_sum"], prov)
+            except ModelError as exc:
+                raise ModelError(f"{path}: {exc}") from None
+
+    def summary(self) -> dict:
+        """Sizes, samples, unseen pairs (1-based) and provenance, JSON-able."""
+        unseen = [[int(s) + 1, int(a) + 1] for s, a in zip(*np.nonzero(self.unseen), strict=True)]
+        return {
+            "n_states": self.n_states,
+            "n_actions": self.n_actions,
+            "samples": self.n_samples,
+            "unseen_pairs": unseen,
+            "provenance": self.provenance,
+        }
+
+
+# ---------------------------------------------------------------------- value iteration
+def default_tie_tol(model: FrequentistModel, gamma: float) -> float:
+    """1 % of the largest possible value, ``0.01 * max|R| / (1 - gamma)`` (see the module doc)."""
+    rmax = float(np.abs(model.reward_mean).max()) if model.n_samples else 0.0
+    return 0.01 * max(rmax, 1e-12) / (1.0 - gamma)
+
+
+@dataclass
+class Solution:
+    """The result of :func:`value_iteration`: V*, Q*, the optimal policy with ties as sets."""
+
+    V: np.ndarray  # (S,)
+    Q: np.ndarray  # (S, A)
+    policy_sets: ExpectedPolicy  # 1-based acceptable actions per state
+    gamma: float
+    iterations: int
+    tie_tol: float
+
+    @property
+    def greedy(self) -> np.ndarray:
+        """One optimal 1-based action per state (the lowest-numbered best, as the learner breaks
+        ties)."""
+        return np.argmax(self.Q, axis=1) + 1
+
+    def to_dict(self) -> dict:
+        return {
+            "gamma": self.gamma,
+            "iterations": self.iterations,
+            "tie_tol": self.tie_tol,
+            "policy": {
+                f"s{i + 1}": [f"a{a}" for a in sorted(acts)]
+                for i, acts in enumerate(self.policy_sets)
+            },
+            "V": self.V.tolist(),
+            "Q": self.Q.tolist(),
+        }
+
+
+def value_iteration(
+    model: FrequentistModel,
+    gamma: float = 0.9,
+    *,
+    tol: float = 1e-10,
+    max_iter: int = 1_000_000,
+    tie_tol: float | None = None,
+) -> Solution:
+    """V*, Q* and the optimal policy of ``model`` (paper 3.1, eqs. 2-5)."""
+    if not 0.0 <= gamma < 1.0:
+        raise ModelError(f"gamma must be in [0, 1), got {gamma}")
+    T = model.T
+    R = model.expected_reward
+    V = np.zeros(model.n_states)
+    Q = R.copy()
+    it = 0
+    delta = np.inf
+    while delta >= tol and it < max_iter:
+        it += 1
+        Q = R + gamma * (T @ V)
+        newV = Q.max(axis=1)
+        delta = float(np.abs(newV - V).max())
+        V = newV
+    tie = default_tie_tol(model, gamma) if tie_tol is None else float(tie_tol)
+    slack = 2.0 * tol / (1.0 - gamma)  # bound on the remaining convergence error of Q
+    sets = tuple(
+        frozenset(int(a) + 1 for a in np.nonzero(Q[s] >= V[s] - tie - slack)[0])
+        for s in range(model.n_states)
+    )
+    return Solution(V, Q, sets, float(gamma), it, tie)
+
+
+def policy_values(model: FrequentistModel, policies, gamma: float) -> np.ndarray:
+    """V^pi for one or many 1-based deterministic policies (shape (S,) or (N, S)): solves
+    ``(I - gamma T_pi) V = R_pi`` exactly."""
+    pol = np.asarray(policies, dtype=np.int64)
+    single = pol.ndim == 1
+    pol = np.atleast_2d(pol) - 1
+    S = model.n_states
+    T = model.T
+    R = model.expected_reward
+    rows = np.arange(S)
+    Tp = T[rows[None, :], pol]  # (N, S, S')
+    Rp = R[rows[None, :], pol]  # (N, S)
+    A = np.eye(S)[None] - gamma * Tp
+    V = np.linalg.solve(A, Rp[..., None])[..., 0]
+    return V[0] if single else V
+
+
+def regret(
+    model: FrequentistModel, policies, gamma: float, solution: Solution | None = None, weights=None
+) -> np.ndarray:
+    """The regret of policies on the model: ``sum_s w(s) (V*(s) - V^pi(s))`` with ``w`` the
+    model's :attr:`~FrequentistModel.state_distribution` unless ``weights`` is given. 0 for an
+    optimal policy; in reward units (discounted return)."""
+    sol = solution or value_iteration(model, gamma)
+    w = model.state_distribution if weights is None else np.asarray(weights, dtype=np.float64)
+    vp = policy_values(model, policies, gamma)
+    return (sol.V - vp) @ w

@@ -1,0 +1,79 @@
+"""``nxtsim solve MODEL.npz [--gamma G] [--json]``: value iteration (paper 3.1) on a model."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+NAME = "solve"
+HELP = (
+    "value iteration on a model: V*, Q* and the optimal policy (ties as sets), as the paper's table"
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("model", help="a model file (.npz) from nxtsim collect or nxtsim model")
+    parser.add_argument("--gamma", type=float, default=0.9, help="discount rate (default 0.9)")
+    parser.add_argument(
+        "--tie-tol",
+        type=float,
+        default=None,
+        help="actions within this of the best Q* count as ties (default 1%% of max|R|/(1-gamma))",
+    )
+    parser.add_argument("--task", help="compare with this task's expected policy (Tables 5, 6)")
+    parser.add_argument("--markdown", action="store_true", help="print the table as markdown")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ..analysis.model import FrequentistModel, value_iteration
+    from ..analysis.tasks import task_info
+    from ..errors import ModelError
+    from ..learning.policy import format_policy_table
+
+    if not 0.0 <= args.gamma < 1.0:
+        raise ModelError(f"--gamma must be in [0, 1), got {args.gamma}")
+    model = FrequentistModel.load(args.model)
+    sol = value_iteration(model, args.gamma, tie_tol=args.tie_tol)
+    task = args.task or model.provenance.get("task")
+    info = None
+    if task:
+        info = task_info(task)
+        if (info.n_states, info.n_actions) != (model.n_states, model.n_actions):
+            raise ModelError(
+                f"{args.model}: the model is {model.n_states}x{model.n_actions} but task "
+                f"{info.name} is {info.n_states}x{info.n_actions}"
+            )
+    expected = info.expected if info else None
+    unseen = [[int(s) + 1, int(a) + 1] for s, a in zip(*np.nonzero(model.unseen), strict=True)]
+    if args.json:
+        out = sol.to_dict()
+        out["task"] = info.name if info else None
+        out["unseen_pairs"] = unseen
+        out["provenance"] = model.provenance
+        if expected is not None:
+            out["expected_policy_match"] = all(
+                bool(sol.policy_sets[i] & expected[i]) and sol.policy_sets[i] <= expected[i]
+                for i in range(model.n_states)
+            )
+        print(json.dumps(out, indent=2))
+        return 0
+    print(
+        format_policy_table(
+            list(sol.policy_sets),
+            expected,
+            state_names=info.state_names if info else None,
+            action_names=info.action_names if info else None,
+            markdown=args.markdown,
+            learned_header="Optimal action",
+        )
+    )
+    print()
+    print(f"gamma {sol.gamma}, {sol.iterations} iterations, ties within {sol.tie_tol:.4g}")
+    print("V* = " + " ".join(f"s{i + 1}:{v:.4f}" for i, v in enumerate(sol.V)))
+    if unseen:
+        pairs = ", ".join(f"(s{s}, a{a})" for s, a in unseen)
+        print(f"warning: never seen in the data (self-loop, reward 0): {pairs}")
+    return 0
