@@ -1,0 +1,79 @@
+"""``nxtsim serve``: an emulated NXT brick speaking LEGO direct commands on a pty or TCP port.
+
+Test a serial setup without hardware: ``nxtsim serve --pty`` prints ``device: /dev/pts/N`` as its
+first line; then ``nxtsim run wander-1 --brick serial:/dev/pts/N`` drives the simulated robot
+through the very code that drives a real brick (see :mod:`nxtsim.emulator`).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+NAME = "serve"
+HELP = "serve an emulated NXT (LEGO direct commands) on a pseudo-terminal or a TCP port"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--arena", default="A", help="built-in arena name or arena file (default A)"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="simulation seed (default 0)")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--pty",
+        action="store_true",
+        help="serve on a new pseudo-terminal (the default); prints 'device: /dev/pts/N' first",
+    )
+    where.add_argument(
+        "--tcp",
+        type=int,
+        metavar="PORT",
+        help="serve on 127.0.0.1:PORT instead (0 picks a free port); prints 'tcp: HOST:PORT'",
+    )
+    parser.add_argument(
+        "--time-scale",
+        type=float,
+        default=1.0,
+        metavar="X",
+        help="run the brick X times faster than real time (default 1); match it with "
+        "nxtsim run --time-scale X",
+    )
+    parser.add_argument(
+        "--latency-ms",
+        type=float,
+        default=0.0,
+        metavar="MS",
+        help="add MS ms of latency per direction (real Bluetooth: about 30)",
+    )
+    parser.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="KIND[:N[:VALUE]]",
+        help="inject a fault (repeatable): drop:N, delay:N:MS, split:N, corrupt:N, "
+        "disconnect:N, i2c-pending:N, i2c-busy:N, low-battery:MV",
+    )
+    parser.add_argument(
+        "--place",
+        type=float,
+        nargs=3,
+        metavar=("X", "Y", "HEADING"),
+        help="place the robot at X, Y cm facing HEADING degrees",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..emulator import parse_fault, serve
+
+    for f in args.fault:
+        parse_fault(f)  # a bad --fault is a user error: reported before anything opens
+    return serve(
+        arena=args.arena,
+        seed=args.seed,
+        pty=args.tcp is None,
+        tcp_port=args.tcp or 0,
+        time_scale=args.time_scale,
+        latency_ms=args.latency_ms,
+        faults=args.fault,
+        place=tuple(args.place) if args.place else None,
+    )

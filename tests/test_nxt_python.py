@@ -1,0 +1,93 @@
+"""nxt-python, an independent LCP client, drives the emulated brick through a real pty.
+
+nxt-python (GPL) is used here only as a test client through its ``devfile`` backend, the one it
+uses for ``/dev/rfcomm0``; the emulated brick behind the pty is a real :class:`nxtsim.Simulation`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+
+import nxtsim
+from nxtsim.emulator import EmulatedNxt, EmulatorServer
+
+nxt_devfile = pytest.importorskip("nxt.backend.devfile", reason="nxt-python is not installed")
+nxt_motor = pytest.importorskip("nxt.motor")
+nxt_generic = pytest.importorskip("nxt.sensor.generic")
+nxt_sensor = pytest.importorskip("nxt.sensor")
+
+WALL_Y = 70.0  # cm: arena A's north wall
+
+
+@pytest.fixture
+def served():
+    sim = nxtsim.Simulation(arena="A", seed=3)
+    sim.place_robot(35.0, 30.0, 90.0)
+    nxt = EmulatedNxt(sim, time_scale=1.0)
+    # 1 ms per direction, about a USB round trip: nxt-python polls LSGETSTATUS without pausing
+    server = EmulatorServer(nxt, latency_ms=1.0).start()
+    brick = next(nxt_devfile.get_backend().find(filename=server.device))
+    try:
+        yield sim, nxt, server, brick
+    finally:
+        brick.close()
+        server.stop()
+        assert not server.alive and server.error is None
+
+
+def pose(nxt: EmulatedNxt, sim: nxtsim.Simulation) -> tuple[float, float, float]:
+    with nxt.lock:
+        return sim.robot_pose()
+
+
+def test_battery_motor_tacho_touch_and_ultrasonic(served) -> None:
+    sim, nxt, server, brick = served
+    mv = brick.get_battery_level()
+    assert 8500 <= mv <= 9600  # 6 fresh AA cells (~9.4 V) under the brick's own load
+
+    touch = brick.get_sensor(nxt_sensor.Port.S2, nxt_generic.Touch)  # right bumper
+    sonar = brick.get_sensor(nxt_sensor.Port.S4, nxt_generic.Ultrasonic)
+    info = sonar.get_sensor_info()
+    assert (info.version, info.product_id, info.sensor_type) == ("V1.0", "LEGO", "Sonar")
+    assert touch.get_sample() is False
+
+    # the sonar looks north at the wall; it sits sonar_x_cm behind the axle
+    x, y, _ = pose(nxt, sim)
+    expected = WALL_Y - (y + sim.spec.sonar_x_cm)
+    assert abs(sonar.get_sample() - expected) < 6
+
+    left = brick.get_motor(nxt_motor.Port.C)
+    right = brick.get_motor(nxt_motor.Port.B)
+    left.reset_position(False)
+    right.reset_position(False)
+    left.run(70)
+    right.run(70)
+    deadline = time.monotonic() + 4.0
+    pressed = False
+    while time.monotonic() < deadline and not pressed:
+        time.sleep(0.05)
+        pressed = touch.get_sample()
+    tacho = right.get_tacho()
+    left.brake()
+    right.brake()
+    assert pressed, "driving north never pressed the right bumper"
+    x2, y2, _ = pose(nxt, sim)
+    assert y2 > y + 15  # it drove north, to the wall
+    assert tacho.rotation_count > 300  # degrees: the wheel turned (and may slip at the wall)
+    # the encoder agrees with the distance driven (before the wall, wheels roll without slip)
+    travelled_deg = (y2 - y) / (math.pi * sim.spec.wheel_diameter_cm) * 360
+    assert tacho.rotation_count >= 0.9 * travelled_deg
+    near = sonar.get_sample()
+    assert near < expected - 15  # closer to the wall now
+
+    # braked: the robot stays put
+    time.sleep(0.3)
+    x3, y3, _ = pose(nxt, sim)
+    time.sleep(0.3)
+    x4, y4, _ = pose(nxt, sim)
+    assert math.hypot(x4 - x3, y4 - y3) < 0.5
+    assert brick.keep_alive() == nxt.sleep_limit_ms
+    assert nxt.counts["LSWRITE"] >= 4 and nxt.counts["SETOUTPUTSTATE"] >= 4
