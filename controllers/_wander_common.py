@@ -1,0 +1,44 @@
+"""What the wander tasks share: the course's wiring and the reward of paper 4.3.1 and Table 2."""
+
+from nxtsim import OUT_B, OUT_C, S2, S3, S4
+
+LEFT_WHEEL = OUT_C  # the course's wiring (DESIGN.md section 2)
+RIGHT_WHEEL = OUT_B
+LEFT_BUMPER = S3
+RIGHT_BUMPER = S2
+SONAR = S4
+
+# Table 2: rewards
+R_FORWARD = 1.0  # both wheels forward, no collision
+R_TURN = 0.1  # one wheel forward, no collision
+R_ONE_BUMPER = -0.2  # one bumper collides
+R_BOTH_BUMPERS = -0.7  # both bumpers collide
+FORWARD_THRESHOLD_DEG = 20  # encoder increase in one step that counts as "forward" (deg)
+
+
+def bumpers(brick):
+    """(left, right) bumper readings, 0 or 1."""
+    return brick.sensor(LEFT_BUMPER), brick.sensor(RIGHT_BUMPER)
+
+
+def start_step(brick):
+    """Zero both encoders so that the reward sees this step's increase alone."""
+    brick.reset_rotation_count(LEFT_WHEEL)
+    brick.reset_rotation_count(RIGHT_WHEEL)
+
+
+def encoder_reward(brick, left_pressed, right_pressed):
+    """Paper 4.3.1: reward from the encoders' increase, cancelled by the bumper penalties.
+
+    Both wheels forward past the threshold: 1; one wheel: 0.1; otherwise 0. A pressed bumper
+    overrides any positive reward: -0.2 for one, -0.7 for both (Table 2). The wheels may spin
+    against a wall while the encoders count: that is why the penalty exists.
+    """
+    if left_pressed and right_pressed:
+        return R_BOTH_BUMPERS
+    if left_pressed or right_pressed:
+        return R_ONE_BUMPER
+    forward = (brick.motor_rotation_count(LEFT_WHEEL) > FORWARD_THRESHOLD_DEG) + (
+        brick.motor_rotation_count(RIGHT_WHEEL) > FORWARD_THRESHOLD_DEG
+    )
+    return R_FORWARD if forward == 2 else R_TURN if forward == 1 else 0.0

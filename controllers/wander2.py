@@ -1,0 +1,71 @@
+"""wander-2: wander-1 plus the sonar (paper 5.2.3, Table 6).
+
+States: s1 near obstacle (no contact, distance <= NEAR_CM), s2 left contact, s3 right contact,
+s4 both (front) contact, s5 far (no contact, distance > NEAR_CM). Actions as wander-1 (a1 stop,
+a2 left-turn, a3 right-turn, a4 forward); speed 50; rewards, alpha, gamma, epsilon as wander-1.
+Learned policy (Table 6): s1 -> a2 or a3, s2 -> a3, s3 -> a2, s4 -> a2 or a3, s5 -> a4.
+In scenario A it was learned in 531 steps on average (128 to 1154).
+
+The sonar sits about 19 cm behind the bumper bar (DESIGN.md section 5), so NEAR_CM = 25 means
+about 6 cm between the bar and the obstacle. The sonar is read only when no bumper is pressed.
+"""
+
+from _wander_common import LEFT_WHEEL, RIGHT_WHEEL, SONAR, bumpers, encoder_reward, start_step
+
+from nxtsim.learning.controller import QLearningController
+
+SPEED = 50  # % power (paper 5.2.3)
+NEAR_CM = 25  # distance threshold of the near state (cm)
+
+
+class Wander2(QLearningController):
+    NAME = "wander-2"
+    DESCRIPTION = "bumpers + sonar near/far: 5 states x 4 actions (paper Table 6)"
+    N_STATES = 5
+    N_ACTIONS = 4
+    STEP_TIME = 250  # ms
+    N_STEPS = 2000
+    INITIAL_POLICY = 1
+    ALPHA = 0.02
+    GAMMA = 0.9
+    EPSILON = 0.3
+    STATE_NAMES = (
+        "near obstacle",
+        "left contact",
+        "right contact",
+        "front contact",
+        "far obstacle",
+    )
+    ACTION_NAMES = ("stop", "left-turn", "right-turn", "move forward")
+    EXPECTED_POLICY = (
+        frozenset({2, 3}),
+        frozenset({3}),
+        frozenset({2}),
+        frozenset({2, 3}),
+        frozenset({4}),
+    )
+
+    def observe_state(self, brick):
+        left, right = bumpers(brick)
+        self.pressed = (left, right)
+        if left or right:
+            return 1 + left + 2 * right  # s2, s3, s4 as in wander-1
+        return 1 if brick.sensor_us(SONAR) <= NEAR_CM else 5
+
+    def execute_action(self, brick, a):
+        start_step(brick)
+        if a == 1:
+            brick.off(LEFT_WHEEL)
+            brick.off(RIGHT_WHEEL)
+        elif a == 2:
+            brick.on_rev(LEFT_WHEEL, SPEED)
+            brick.on_fwd(RIGHT_WHEEL, SPEED)
+        elif a == 3:
+            brick.on_fwd(LEFT_WHEEL, SPEED)
+            brick.on_rev(RIGHT_WHEEL, SPEED)
+        else:
+            brick.on_fwd(LEFT_WHEEL, SPEED)
+            brick.on_fwd(RIGHT_WHEEL, SPEED)
+
+    def obtain_reward(self, brick, s, a, sp):
+        return encoder_reward(brick, *self.pressed)

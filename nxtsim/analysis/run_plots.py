@@ -1,0 +1,106 @@
+"""Pictures of one run: the learning curve (``learning.png``) and the path (``trajectory.png``).
+
+They read the run's ``steps.csv``, so they draw runs from the simulator and from a real brick alike
+(a real brick's log has no pose: its trajectory cannot be drawn).
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["plot_learning", "plot_trajectory", "draw_arena", "read_columns"]
+
+
+def read_columns(steps_csv: str | Path, *names: str) -> dict[str, list[str]]:
+    """The named columns of a steps.csv as lists of strings."""
+    with open(steps_csv, encoding="utf-8", newline="") as f:
+        reader = csv.DictReader(f)
+        cols: dict[str, list[str]] = {n: [] for n in names}
+        for row in reader:
+            for n in names:
+                cols[n].append(row.get(n, ""))
+    return cols
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_learning(steps_csv: str | Path, out: str | Path, summary: dict | None = None) -> Path:
+    """Reward per 100 steps, the steps where the greedy policy changed, and the learned step."""
+    plt = _pyplot()
+    cols = read_columns(steps_csv, "step", "reward")
+    rewards = np.array([float(r) for r in cols["reward"]])
+    n = len(rewards)
+    block = 100
+    k = max(1, n // block)
+    sums = [rewards[i * block : (i + 1) * block].sum() for i in range(k)]
+    fig, ax = plt.subplots(figsize=(8, 4), dpi=100)
+    ax.step(
+        [(i + 1) * block for i in range(k)],
+        sums,
+        where="post",
+        color="tab:blue",
+        label="reward per 100 steps",
+    )
+    summary = summary or {}
+    for i, (step, _) in enumerate(summary.get("policy_changes", [])):
+        ax.axvline(
+            step, color="0.7", lw=0.8, ls=":", label="greedy policy changed" if i == 0 else None
+        )
+    learned = summary.get("learned_at_step")
+    if learned:
+        ax.axvline(learned, color="tab:green", lw=2, label=f"learned at step {learned}")
+    ax.set_xlabel("step")
+    ax.set_ylabel("reward per 100 steps")
+    title = f"{summary.get('task', '')} in arena {summary.get('arena', '')}, seed {summary.get('seed', '')}"
+    ax.set_title(title.strip())
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return Path(out)
+
+
+def draw_arena(ax, arena) -> None:
+    """The enclosure, walls and obstacles of ``arena`` on a matplotlib axis (cm)."""
+    from matplotlib.patches import Polygon
+
+    ax.add_patch(Polygon(arena.enclosure, closed=True, fill=False, lw=2, color="black"))
+    for poly in arena.solid_polygons():
+        ax.add_patch(Polygon(poly, closed=True, color="0.4"))
+    x0, y0, x1, y1 = arena.bounds
+    ax.set_xlim(x0 - 5, x1 + 5)
+    ax.set_ylim(y0 - 5, y1 + 5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (cm)")
+    ax.set_ylabel("y (cm)")
+
+
+def plot_trajectory(steps_csv: str | Path, arena, out: str | Path) -> Path:
+    """The robot's path over the arena, coloured by time, from the log's pose columns."""
+    plt = _pyplot()
+    cols = read_columns(steps_csv, "x_cm", "y_cm")
+    xy = np.array(
+        [(float(x), float(y)) for x, y in zip(cols["x_cm"], cols["y_cm"], strict=True) if x and y]
+    )
+    fig, ax = plt.subplots(figsize=(6, 6 * arena.size[1] / max(arena.size[0], 1)), dpi=100)
+    draw_arena(ax, arena)
+    if len(xy):
+        ax.scatter(xy[:, 0], xy[:, 1], c=np.arange(len(xy)), cmap="viridis", s=3)
+        ax.plot(xy[0, 0], xy[0, 1], "o", color="tab:red", label="start")
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"arena {arena.name}: path of {len(xy)} steps")
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return Path(out)

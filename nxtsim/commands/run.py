@@ -1,0 +1,175 @@
+"""``nxtsim run``: run a controller headless (wander-1 in arena A by default) and log it."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+NAME = "run"
+HELP = "run a controller (default: wander-1 in arena A) and print the learned policy"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "controller",
+        nargs="?",
+        default="wander-1",
+        help="a name (wander-1, wander-2, wander-3, bumper_demo, random_walk) or a .py path",
+    )
+    p.add_argument("--arena", default="A", help="A, B, C or an arena .toml file (default A)")
+    p.add_argument("--steps", type=int, help="learning steps (default: the controller's N_STEPS)")
+    p.add_argument(
+        "--seed", type=int, default=0, help="drives all noise and exploration (default 0)"
+    )
+    p.add_argument("--out", help="run folder (default: a new folder under runs/)")
+    p.add_argument(
+        "--arithmetic",
+        choices=["fixed", "float"],
+        default="fixed",
+        help="fixed: eq. (10) as on the brick (default); float: eq. (9)",
+    )
+    p.add_argument("--alpha", type=float, help="learning rate (default: the task's, 0.02)")
+    p.add_argument(
+        "--alpha-schedule",
+        choices=["constant", "inverse-visits", "decreasing"],
+        help="constant (default), inverse-visits (1/k, eq. 9) or decreasing",
+    )
+    p.add_argument("--gamma", type=float, help="discount rate (default: the task's, 0.9)")
+    p.add_argument(
+        "--epsilon", type=float, help="exploration probability (default: the task's, 0.3)"
+    )
+    p.add_argument("--fp", type=int, default=10000, help="fixed-point scale FP (default 10000)")
+    p.add_argument("--algorithm", choices=["q", "sarsa"], default="q", help="q (default) or sarsa")
+    p.add_argument(
+        "--battery", type=float, dest="battery_v", help="battery voltage to start with (V)"
+    )
+    p.add_argument(
+        "--brick",
+        default="sim",
+        help="sim (default), serial:/dev/rfcomm0, serial:COM3 or tcp:HOST:PORT",
+    )
+    p.add_argument(
+        "--time-scale",
+        type=float,
+        default=1.0,
+        help="pace a real/emulated brick X times faster than real time (default 1)",
+    )
+    p.add_argument("--resume", metavar="DIR", help="continue the interrupted run in DIR")
+    p.add_argument(
+        "--exploit", metavar="DIR", help="run the greedy policy learned in DIR, without learning"
+    )
+    p.add_argument(
+        "--debug",
+        action="store_true",
+        help="pause after every step and show the update (Enter: next, c: continue, q: stop)",
+    )
+    p.add_argument(
+        "--checkpoint-every", type=int, default=500, help="steps between checkpoints (default 500)"
+    )
+    p.add_argument("--no-plots", action="store_true", help="skip learning.png and trajectory.png")
+
+
+def _debugger():
+    state = {"pause": True}
+
+    def show(rec, learner, cls):
+        if not state["pause"]:
+            return
+        names = cls.ACTION_NAMES
+        fmt = " ".join(f"{x:8.4f}" for x in rec.q_before)
+        fmt2 = " ".join(f"{x:8.4f}" for x in rec.q_after)
+        print(
+            f"\nstep {rec.step}: s{rec.s} --a{rec.a} ({names[rec.a - 1] if names else ''})--> "
+            f"s{rec.sp}   R = {rec.r:g}   alpha = {rec.alpha:g}"
+        )
+        print(f"  Q(s{rec.s},:) before: {fmt}")
+        print(f"  Q(s{rec.s},:) after:  {fmt2}")
+        if rec.overflows:
+            print(f"  OVERFLOW: {rec.overflows}")
+        try:
+            answer = input("  [Enter] next step, c continue, q save and stop: ").strip().lower()
+        except EOFError:
+            answer = "c"
+        if answer == "c":
+            state["pause"] = False
+        elif answer == "q":
+            from nxtsim.learning.run import _Stop
+
+            raise _Stop("stopped from the debugger")
+
+    return show
+
+
+def run(args: argparse.Namespace) -> int:
+    from nxtsim.errors import RunError
+    from nxtsim.learning.controller import QLearningController, load_controller
+    from nxtsim.learning.policy import format_policy_table
+    from nxtsim.learning.run import RunOptions, run_task
+
+    debug = _debugger() if args.debug else None
+    if args.resume:
+        result = run_task(resume=args.resume, progress=True, plots=not args.no_plots, debug=debug)
+    else:
+        if args.steps is not None and args.steps < 1:
+            raise RunError(f"--steps must be at least 1, got {args.steps}")
+        opts = RunOptions(
+            controller=args.controller,
+            arena=args.arena,
+            steps=args.steps,
+            seed=args.seed,
+            out=args.out,
+            arithmetic=args.arithmetic,
+            alpha=args.alpha,
+            alpha_schedule=args.alpha_schedule,
+            gamma=args.gamma,
+            epsilon=args.epsilon,
+            fp=args.fp,
+            algorithm=args.algorithm,
+            brick=args.brick,
+            time_scale=args.time_scale,
+            checkpoint_every=args.checkpoint_every,
+            exploit=args.exploit,
+            battery_v=args.battery_v,
+        )
+        result = run_task(opts, progress=True, plots=not args.no_plots, debug=debug)
+    s = result.summary
+    cls = load_controller(s["controller"] if not args.resume else result.summary["controller"])
+    print(
+        f"{s['task']} in arena {s['arena']}, seed {s['seed']}: {s['steps']} steps ({s['status']}), "
+        f"{result.steps_per_s:,.0f} steps/s"
+    )
+    if issubclass(cls, QLearningController):
+        policy = [int(v[1:]) for v in s["policy"].values()]
+        print()
+        print(
+            format_policy_table(
+                policy,
+                cls.EXPECTED_POLICY,
+                state_names=cls.STATE_NAMES,
+                action_names=cls.ACTION_NAMES,
+            )
+        )
+        print()
+        if cls.EXPECTED_POLICY is not None:
+            learned = s["learned_at_step"]
+            print(
+                f"expected policy: {'matched' if s['expected_policy_match'] else 'not matched'}; "
+                + (f"learned at step {learned}" if learned else "not learned")
+            )
+        if s["overflow_events"]:
+            first = s["overflow_details"][0]
+            print(
+                f"fixed-point overflows: {s['overflow_events']} (first at step {first['step']}, "
+                f"Q(s{first['state']},a{first['action']}), in {first.get('term', '?')})"
+            )
+    if result.out is not None:
+        print(
+            f"files: {result.out}/ (steps.csv, summary.json"
+            + (", *.log, learning.png" if issubclass(cls, QLearningController) else "")
+            + (", trajectory.png" if not args.no_plots else "")
+            + ")"
+        )
+    if getattr(result, "message", None):
+        print(result.message, file=sys.stderr)
+        return 130 if result.status == "interrupted" else 3
+    return 0
