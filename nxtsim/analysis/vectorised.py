@@ -7,7 +7,7 @@ bits, division truncating toward zero), with the same exploration strategies, al
 SARSA variant as the scalar :class:`~nxtsim.learning.qlearning.Learner`.
 
 **Random streams.** Learner ``i`` of a run with base ``seed`` owns
-``SeedSequence([seed, i]).spawn(2)``: child 0 feeds action selection (exactly ``random(3)`` per
+``SeedSequence([seed, i]).spawn(2)`` (SFC64 generators): child 0 feeds action selection (exactly ``random(3)`` per
 selection, as the scalar learner draws), child 1 feeds the model (one uniform for the start state
 unless one is given, then one uniform per step for s'). Uniforms are pre-drawn per learner in
 blocks; a block of ``B`` rows of 3 is the same stream as ``B`` calls of ``random(3)``. So learner i
@@ -50,9 +50,10 @@ __all__ = [
 
 
 def learner_streams(seed: int, i: int) -> tuple[np.random.Generator, np.random.Generator]:
-    """(selection, model) generators of learner ``i`` under base ``seed``."""
+    """(selection, model) generators of learner ``i`` under base ``seed``: SFC64 generators on
+    ``SeedSequence([seed, i]).spawn(2)`` (SFC64 draws doubles several times faster than PCG64)."""
     sel, trans = np.random.SeedSequence([int(seed), int(i)]).spawn(2)
-    return np.random.default_rng(sel), np.random.default_rng(trans)
+    return np.random.Generator(np.random.SFC64(sel)), np.random.Generator(np.random.SFC64(trans))
 
 
 # ------------------------------------------------------------------ bit-exact integer helpers
@@ -135,20 +136,23 @@ def simulate_scalar(
 
 # ------------------------------------------------------------------ vectorised learner
 class _Blocks:
-    """Per-learner uniforms, pre-drawn ``block`` rows at a time, handed out row by row."""
+    """Per-learner uniforms, pre-drawn ``block`` rows at a time, handed out row by row.
+
+    Stored as (block, width, N) so that each step reads contiguous memory."""
 
     def __init__(self, rngs: Sequence[np.random.Generator], width: int, block: int):
         self.rngs = rngs
         self.width = width
         self.block = block
-        self.buf = np.empty((len(rngs), 0, width))
+        self.buf = np.empty((0, width, len(rngs)))
         self.pos = 0
 
     def next(self) -> np.ndarray:
-        if self.pos >= self.buf.shape[1]:
-            self.buf = np.stack([g.random((self.block, self.width)) for g in self.rngs])
+        if self.pos >= self.buf.shape[0]:
+            drawn = np.stack([g.random((self.block, self.width)) for g in self.rngs], axis=2)
+            self.buf = np.ascontiguousarray(drawn)
             self.pos = 0
-        row = self.buf[:, self.pos, :]
+        row = self.buf[self.pos]  # (width, N)
         self.pos += 1
         return row
 
@@ -236,22 +240,26 @@ def run_vectorised(
     per_visit = isinstance(schedule, InverseVisits)
 
     rngs = [learner_streams(seed, int(i)) for i in ids]
-    if block is None:
-        block = int(max(16, min(1024, 1_000_000 // max(1, N * 4))))
+    if block is None:  # about 32 MB of pre-drawn selection uniforms at most
+        block = int(max(16, min(2048, (1 << 22) // max(1, N * 3))))
     sel = _Blocks([r[0] for r in rngs], 3, block)
     trans = _Blocks([r[1] for r in rngs], 1, block)
 
-    cum_t = np.cumsum(model.T, axis=2)
-    rmean = model.reward_mean
-    rtab = np.vectorize(lambda x: to_fixed(x, fp), otypes=[np.int64])(rmean) if fixed else rmean
+    # flat tables and indices: fancy indexing on 1-D arrays is the fast path in numpy
+    SA = S * A
+    cum_t = np.cumsum(model.T, axis=2).reshape(SA, S)
+    rmean = model.reward_mean.reshape(-1)
+    rtab = np.array([to_fixed(x, fp) for x in rmean], dtype=np.int64) if fixed else rmean
     dtype = np.int64 if fixed else np.float64
-    Q = np.zeros((N, S, A), dtype=dtype)
-    V = np.zeros((N, S), dtype=dtype)
-    policy = np.tile(np.asarray(probe.initial_policy, dtype=np.int64) - 1, (N, 1))
-    counts = np.zeros((N, S, A), dtype=np.int64)
+    Q = np.zeros(N * SA, dtype=dtype)
+    V = np.zeros(N * S, dtype=dtype)
+    policy = np.tile(np.asarray(probe.initial_policy, dtype=np.int64) - 1, N)  # (N*S,)
+    counts = np.zeros(N * SA, dtype=np.int64)
     n_ov = np.zeros(N, dtype=np.int64)
     rew_total = np.zeros(N)
-    rows = np.arange(N)
+    base_sa = np.arange(N, dtype=np.int64) * SA
+    base_s = np.arange(N, dtype=np.int64) * S
+    arange_a = np.arange(A, dtype=np.int64)
 
     track = expected is not None
     if track:
@@ -259,87 +267,121 @@ def run_vectorised(
         for si, acts in enumerate(expected):
             for a_ in acts:
                 allowed[si, int(a_) - 1] = True
-        ok = allowed[np.arange(S)[None, :], policy]  # (N, S)
-        ok_count = ok.sum(axis=1)
+        allowed_flat = allowed.reshape(-1)
+        ok = allowed[np.tile(np.arange(S), N), policy]  # (N*S,)
+        ok_count = ok.reshape(N, S).sum(axis=1)
         last_bad = np.zeros(N, dtype=np.int64)  # the last step after which the policy mismatched
         last_bad_valid = ok_count != S  # whether a mismatch has been seen (the initial policy too)
     curve_steps, curve_match, curve_reward = [], [], []
     window_reward = np.zeros(N)
 
     def select(s):
-        u = sel.next()
-        a = policy[rows, s]
-        explore = u[:, 0] < eps
-        if explore.any():
+        # the block's decisions are derived once per block: 0..A-1 uniform action, -1 exploit,
+        # -2 least-explored (same rule as choose_action in the scalar learner)
+        if sel.pos >= sel.buf.shape[0]:
+            sel.next()
+            sel.pos = 0
+            u = sel.buf
             uni = np.minimum((u[:, 2] * A).astype(np.int64), A - 1)
             if least > 0.0:
-                lea = np.argmin(counts[rows, s, :], axis=1)
-                uni = np.where(u[:, 1] < least, lea, uni)
-            a = np.where(explore, uni, a)
+                uni = np.where(u[:, 1] < least, -2, uni)
+            sel.decision = np.where(u[:, 0] < eps, uni, -1)
+        d = sel.decision[sel.pos]
+        sel.pos += 1
+        a = policy.take(base_s + s)
+        if eps > 0.0:
+            if least > 0.0:
+                lea = np.argmin(counts.take((base_sa + s * A)[:, None] + arange_a), axis=1)
+                d = np.where(d == -2, lea, d)
+            a = np.where(d >= 0, d, a)
         return a
 
-    def next_state(s, a):
-        u = trans.next()[:, 0]
-        return np.minimum((cum_t[s, a] <= u[:, None]).sum(axis=1), S - 1)
+    def next_state(sa):
+        u = trans.next()[0]
+        return np.minimum((cum_t.take(sa, axis=0) <= u[:, None]).sum(axis=1), S - 1)
 
     if start_state is None:
         cum0 = np.cumsum(model.state_distribution)
-        u0 = trans.next()[:, 0]
+        u0 = trans.next()[0]
         s = np.minimum((cum0[None, :] <= u0[:, None]).sum(axis=1), S - 1)
     else:
         s = np.full(N, int(start_state) - 1, dtype=np.int64)
     sarsa = algorithm == "sarsa"
     a = select(s) if sarsa else None
+    # fast fixed-point path: while fp * (max|Q| + max|R|) fits the signed range, no intermediate of
+    # eq. (10) can overflow (|t1|,|t2| <= fp max|Q|, |alpha (R + gamma V / FP)| <= fp (max|R| +
+    # max|Q|)), so exact int64 arithmetic is the wrapped arithmetic, and float division of those
+    # < 2**31 operands truncates exactly; otherwise every term is wrapped (q_update_fixed_vec)
+    hi = (1 << (bits - 1)) - 1
+    r_abs_max = int(np.abs(rtab).max()) if fixed and rtab.size else 0
+    q_abs_max = 0
 
     for t in range(1, steps + 1):
         if not sarsa:
             a = select(s)
-        sp = next_state(s, a)
-        r = rtab[s, a, sp]
+        sa = s * A + a
+        sp = next_state(sa)
+        r = rtab.take(sa * S + sp)
         a_next = select(sp) if sarsa else None
-        counts[rows, s, a] += 1
-        target = Q[rows, sp, a_next] if sarsa else V[rows, sp]
-        q_sa = Q[rows, s, a]
+        rb = base_sa + s * A
+        idx = rb + a
+        visits = counts.take(idx) + 1
+        counts.put(idx, visits)
+        target = Q.take(base_sa + sp * A + a_next) if sarsa else V.take(base_s + sp)
+        q_sa = Q.take(idx)
         if fixed:
             if per_visit:
-                al = np.int64(fp) // counts[rows, s, a]
+                al = np.int64(fp) // visits
             else:
                 al = np.int64(schedule.alpha_fixed(t, 1, fp))
-            new, ov = q_update_fixed_vec(q_sa, r, target, al, gamma_fp, fp, bits)
-            n_ov += ov
+            if fp * (q_abs_max + r_abs_max) <= hi:
+                t1 = (np.int64(fp) - al) * q_sa
+                t2 = (np.int64(gamma_fp) * target / fp).astype(np.int64)
+                t3 = al * (r + t2)
+                new = (t1 / fp).astype(np.int64) + (t3 / fp).astype(np.int64)
+            else:
+                new, ov = q_update_fixed_vec(q_sa, r, target, al, gamma_fp, fp, bits)
+                n_ov += ov
+            q_abs_max = max(q_abs_max, int(new.max()), -int(new.min()))
         else:
-            al = 1.0 / counts[rows, s, a] if per_visit else schedule.alpha(t, 1)
+            al = 1.0 / visits if per_visit else schedule.alpha(t, 1)
             new = (1.0 - al) * q_sa + al * (r + gamma * target)
-        Q[rows, s, a] = new
-        row = Q[rows, s]  # (N, A)
+        Q.put(idx, new)
+        row = Q.take(rb[:, None] + arange_a)  # (N, A)
         best = row.max(axis=1)
-        V[rows, s] = best
-        cur = policy[rows, s]
-        moved = row[rows, cur] != best
+        pidx = base_s + s
+        V.put(pidx, best)
+        cur = policy.take(pidx)
+        moved = Q.take(rb + cur) != best
         if moved.any():
             newp = np.where(moved, np.argmax(row, axis=1), cur)
-            policy[rows, s] = newp
+            policy.put(pidx, newp)
             if track:
-                new_ok = allowed[s, newp]
-                ok_count += new_ok.astype(np.int64) - ok[rows, s]
-                ok[rows, s] = new_ok
+                new_ok = allowed_flat.take(s * A + newp)
+                ok_count += new_ok.astype(np.int64) - ok.take(pidx)
+                ok.put(pidx, new_ok)
         if track:
             bad = ok_count != S
             last_bad[bad] = t
             last_bad_valid |= bad
         rf = r / fp if fixed else r
         rew_total += rf
-        window_reward += rf
-        if record_every and t % record_every == 0:
-            curve_steps.append(t)
-            curve_reward.append(window_reward / record_every)
-            window_reward = np.zeros(N)
-            if track:
-                curve_match.append(ok_count / S)
+        if record_every:
+            window_reward += rf
+            if t % record_every == 0:
+                curve_steps.append(t)
+                curve_reward.append(window_reward / record_every)
+                window_reward = np.zeros(N)
+                if track:
+                    curve_match.append(ok_count / S)
         s = sp
         if sarsa:
             a = a_next
 
+    Q = Q.reshape(N, S, A)
+    V = V.reshape(N, S)
+    policy = policy.reshape(N, S)
+    counts = counts.reshape(N, S, A)
     res = VectorResult(
         ids=ids,
         arithmetic=arithmetic,
