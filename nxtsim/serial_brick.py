@@ -18,7 +18,7 @@ reply; no-reply commands cost less):
   wall time *including* the commands' latency; a warning is printed when a step's commands alone
   take longer than that;
 - read-ahead (``prefetch=True``): right after the deadline, the readings the controller took in
-  the previous step (touch sensors, encoders, the sonar, the battery when its cached value is
+  its last ``PREFETCH_MEMORY`` steps (touch sensors, encoders, the sonar, the battery when its cached value is
   stale) are requested in one burst and their replies read back together, so a step costs one
   round trip instead of one per reading. Within a step, reads return the values sampled at the
   step's start, which is where the paper's loop observes ``s'``. The sonar's transaction (LSWRITE
@@ -69,6 +69,7 @@ US_LEAD_MS = 20  # ms of brick time before a step's deadline that the sonar tran
 I2C_POLL_MS = 4  # ms of brick time between LSREAD polls while the bus is pending or busy
 I2C_RETRIES = 25  # polls before a sonar reading is given up (it then reads 255, no echo)
 FLUSH_QUIET_MS = 40  # ms of wall time without a byte that ends a flush after an error
+PREFETCH_MEMORY = 8  # steps: a reading taken within this many steps is read ahead
 LOW_BATTERY_MV = 7000  # mV: below this a warning says to change the batteries
 US_NO_ECHO = 255  # cm: what the sonar reads without an echo
 _LS_STATUSES = {Status.SUCCESS, Status.PENDING, Status.CHANNEL_BUSY, Status.BUS_ERROR}
@@ -143,7 +144,8 @@ class SerialBrick:
         self._offset = {p: 0 for p in (0, 1, 2)}  # rotation count offsets (reset on the host)
         self._motor_state: dict[int, tuple[int, int]] = {}  # what SETOUTPUTSTATE last set
         self._cache: dict[tuple[str, int], int] = {}  # readings of the current step
-        self._wanted: dict[tuple[str, int], None] = {}  # readings taken in this step, in order
+        self._wanted: dict[tuple[str, int], int] = {}  # reading -> the last step it was taken
+        self._step_no = 0
         self._battery: tuple[float, int] | None = None  # (brick ms, mV)
         self._us_started: set[int] = set()  # sonar ports whose LSWRITE went out this step
         self._last_keepalive_ms = 0.0
@@ -375,6 +377,13 @@ class SerialBrick:
         self._transact(setup)
         for p in self.ultrasonic_ports:
             self._check_sonar(p)
+        # the first steps read ahead what the wiring offers, until the controller's own use shows
+        for p in self.motors:
+            self._wanted[("tacho", p)] = 0
+        for p in self.touch_ports:
+            self._wanted[("touch", p)] = 0
+        for p in self.ultrasonic_ports:
+            self._wanted[("us", p)] = 0
         self._end_step_stats(record=False)
 
     def _check_sonar(self, port: int) -> None:
@@ -470,7 +479,9 @@ class SerialBrick:
         if target < now:
             self._counters["overruns"] += 1
             target = now
-        us_ports = [p for (kind, p) in self._wanted if kind == "us"] if self.prefetch else []
+        self._step_no += 1
+        recent = self._recent()
+        us_ports = [p for (kind, p) in recent if kind == "us"] if self.prefetch else []
         if us_ports:
             lead = target - US_LEAD_MS / 1000.0 / self.time_scale
             _sleep_until(lead)
@@ -483,9 +494,8 @@ class SerialBrick:
             self._send([lcp.KeepAlive()])
             self._last_keepalive_ms = self._brick_ms()
             self._counters["keepalives"] += 1
-        if self.prefetch and self._wanted:
-            wanted, self._wanted = list(self._wanted), {}
-            self._fetch(wanted)
+        if self.prefetch and recent:
+            self._fetch(recent)
         self._us_started = set()
 
     # ------------------------------------------------------------------ readings
@@ -543,10 +553,14 @@ class SerialBrick:
 
     def _read(self, kind: str, port: int) -> int:
         key = (kind, port)
-        self._wanted[key] = None
+        self._wanted[key] = self._step_no
         if key not in self._cache:
-            self._fetch([key])
+            # a miss: read it together with the step's other usual readings, in one burst
+            self._fetch([key, *(k for k in self._recent() if k != key)] if self.prefetch else [key])
         return self._cache[key]
+
+    def _recent(self) -> list[tuple[str, int]]:
+        return [k for k, last in self._wanted.items() if self._step_no - last <= PREFETCH_MEMORY]
 
     def _battery_fresh(self) -> bool:
         return self._battery is not None and (
@@ -593,7 +607,7 @@ class SerialBrick:
     def battery_level(self) -> int:
         """Battery mV (GETBATTERYLEVEL; a reading is reused for ``BATTERY_CACHE_MS``)."""
         if self._battery_fresh():
-            self._wanted[("battery", 0)] = None
+            self._wanted[("battery", 0)] = self._step_no
             return self._battery[1]  # type: ignore[index]
         return self._read("battery", 0)
 
