@@ -431,4 +431,5 @@ def regret(
     sol = solution or value_iteration(model, gamma)
     w = model.state_distribution if weights is None else np.asarray(weights, dtype=np.float64)
     vp = policy_values(model, policies, gamma)
-    return (sol.V - vp) @ w
+    r = (sol.V - vp) @ w
+    return np.where(np.abs(r) < 1e-9, 0.0, r)  # value iteration's own convergence error

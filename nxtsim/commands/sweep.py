@@ -1,0 +1,99 @@
+"""``nxtsim sweep``: alpha x gamma x epsilon sweeps on a model, or in the physics simulator."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+NAME = "sweep"
+HELP = "parameter sweeps (success, steps to learn, regret) on a model or with --physics, on many cores or Dask"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("model", nargs="?", help="a model file (.npz); omit with --physics")
+    parser.add_argument("--physics", metavar="CONTROLLER", help="full simulations of a controller")
+    parser.add_argument("--arena", default="A", help="arena of --physics runs (default A)")
+    parser.add_argument("--alpha", default="0.02", help="values: 0.01,0.02 or start:stop:count")
+    parser.add_argument("--gamma", default="0.9", help="values: 0.8,0.9 or start:stop:count")
+    parser.add_argument("--epsilon", default="0.3", help="values: 0.3 or start:stop:count")
+    parser.add_argument("--seeds", type=int, default=100, help="learners per configuration")
+    parser.add_argument("--steps", type=int, default=2000, help="learning steps per run")
+    parser.add_argument("--seed", type=int, default=0, help="base seed (learner i: [seed, i])")
+    parser.add_argument("--arithmetic", choices=["fixed", "float"], default="fixed")
+    parser.add_argument("--algorithm", choices=["q", "sarsa"], default="q")
+    parser.add_argument(
+        "--alpha-schedule", choices=["constant", "inverse-visits"], default="constant"
+    )
+    parser.add_argument(
+        "--least-explored", type=float, default=0.0, help="wander-3's share (0.6) when exploring"
+    )
+    parser.add_argument("--record-every", type=int, default=20, help="steps between curve points")
+    parser.add_argument(
+        "--out", required=True, help="output folder (reused: finished units are skipped)"
+    )
+    parser.add_argument("--workers", type=int, default=None, help="processes (default all cores)")
+    parser.add_argument(
+        "--executor",
+        default=None,
+        help="serial, process (default when --workers > 1 or unset) or dask://HOST:PORT",
+    )
+    parser.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--json", action="store_true", help="print the result rows as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    import json
+    import os
+
+    from ..analysis.sweep import make_units, parse_values, run_sweep
+    from ..errors import RunError
+
+    if bool(args.model) == bool(args.physics):
+        raise RunError("give either a MODEL.npz or --physics CONTROLLER (not both)")
+    if args.model and not os.path.exists(args.model):
+        raise RunError(f"{args.model}: no such model file (make one with nxtsim collect or model)")
+    if args.model:
+        from ..analysis.model import FrequentistModel
+
+        FrequentistModel.load(args.model)  # a clear error now rather than in a worker
+    units = make_units(
+        "physics" if args.physics else "model",
+        alphas=parse_values(args.alpha, "alpha"),
+        gammas=parse_values(args.gamma, "gamma"),
+        epsilons=parse_values(args.epsilon, "epsilon"),
+        seeds=args.seeds,
+        steps=args.steps,
+        seed=args.seed,
+        model=os.path.abspath(args.model) if args.model else None,
+        controller=args.physics,
+        arena=args.arena,
+        arithmetic=args.arithmetic,
+        algorithm=args.algorithm,
+        alpha_schedule=args.alpha_schedule,
+        least_explored=args.least_explored,
+        record_every=args.record_every,
+    )
+    executor = args.executor
+    if executor is None:
+        executor = "serial" if args.workers == 1 else "process"
+    rows = run_sweep(
+        units,
+        args.out,
+        executor=executor,
+        workers=args.workers,
+        progress=sys.stderr.isatty(),
+        plots=not args.no_plots,
+    )
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    print(f"{'alpha':>7} {'gamma':>6} {'eps':>5} {'success':>8} {'learned':>8} {'regret':>8}")
+    for r in rows:
+        lm = r.get("learned_mean")
+        rg = r.get("regret_mean")
+        print(
+            f"{r['alpha']:>7g} {r['gamma']:>6g} {r['epsilon']:>5g} {r['success_rate']:>8.2f} "
+            f"{'-' if lm is None else f'{lm:.0f}':>8} {'-' if rg is None else f'{rg:.3f}':>8}"
+        )
+    print(f"results in {os.path.join(args.out, 'results.csv')}")
+    return 0
