@@ -36,7 +36,8 @@ Faults for testing (``--fault KIND[:N[:VALUE]]``, :func:`parse_fault`):
 ``delay:N:MS``  every N-th reply is sent MS ms late (default 2500 ms, beyond a 2 s timeout)
 ``split:N``     every N-th reply is written in two parts ``SPLIT_GAP_MS`` apart
 ``corrupt:N``   every N-th reply has a header byte inverted (length, type, opcode, status in turn)
-``disconnect:N`` the link is closed after N requests (a pty server then ends)
+``disconnect:N`` the link is closed once, after N requests (a pty server then ends; a TCP
+                server takes the next client)
 ``i2c-pending:N`` every I2C transaction answers 0x20 PENDING N more times after it completed
 ``i2c-busy:N``  every N-th LSWRITE finds the bus busy: no transaction; LSGETSTATUS / LSREAD
                 answer 0xE0 CHANNEL_BUSY until the next LSWRITE
@@ -439,6 +440,7 @@ class EmulatorServer:
         self._events: list[tuple[float, int, str, bytes]] = []  # (due, seq, kind, data)
         self._last_in_due = 0.0
         self._last_out_due = 0.0
+        self._disconnected = False
         self._replies = 0  # replies produced (for the periodic faults)
         self.written: list[bytes] = []  # reply frames written (tests compare them)
         self.error: BaseException | None = None
@@ -565,7 +567,8 @@ class EmulatorServer:
     def _handle(self, telegram: bytes) -> None:
         reply = self.nxt.handle(telegram)
         disc = self.nxt.faults.get("disconnect")
-        if disc is not None and self.nxt.requests >= disc.n:
+        if disc is not None and not self._disconnected and self.nxt.requests >= disc.n:
+            self._disconnected = True  # once: a TCP server then takes the next client
             self._disconnect(f"disconnect fault after {disc.n} requests")
             return
         if reply is None:

@@ -1,0 +1,245 @@
+"""SerialBrick -> a real pseudo-terminal (or loopback TCP) -> the emulated brick -> a real Simulation.
+
+Every fault the emulator injects: the run survives, or stops with a clear LinkError. Every read
+has a timeout; every server thread is stopped; nothing here can hang.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+
+import pytest
+
+import nxtsim
+from nxtsim import OUT_B, OUT_BC, OUT_C, S2, S3, S4
+from nxtsim.emulator import EmulatedNxt, EmulatorServer, parse_fault
+from nxtsim.errors import LinkError, PortError, RunError
+from nxtsim.serial_brick import SerialBrick, connect, parse_brick_spec
+
+SCALE = 20.0  # the emulated brick runs 20 x real time, SerialBrick paces to match
+
+
+class Served:
+    """A Simulation behind an emulated brick, served until ``close``."""
+
+    def __init__(
+        self,
+        *faults: str,
+        pty: bool = True,
+        latency_ms: float = 0.0,
+        seed: int = 0,
+        time_scale: float = SCALE,
+    ) -> None:
+        self.sim = nxtsim.Simulation(arena="A", seed=seed)
+        self.sim.place_robot(35.0, 35.0, 90.0)
+        self.nxt = EmulatedNxt(
+            self.sim, time_scale=time_scale, faults=[parse_fault(f) for f in faults]
+        )
+        self.server = EmulatorServer(self.nxt, pty=pty, latency_ms=latency_ms).start()
+        self.warnings: list[str] = []
+
+    def brick(self, **kw) -> SerialBrick:
+        kw.setdefault("timeout", 0.3)
+        kw.setdefault("time_scale", SCALE)
+        return SerialBrick(self.server.url, warn=self.warnings.append, **kw)
+
+    def pose(self) -> tuple[float, float, float]:
+        with self.nxt.lock:
+            return self.sim.robot_pose()
+
+    def close(self) -> None:
+        self.server.stop()
+        assert not self.server.alive
+        assert self.server.error is None, self.server.error
+
+
+@pytest.fixture
+def served():
+    made: list[Served] = []
+
+    def make(*faults: str, **kw) -> Served:
+        s = Served(*faults, **kw)
+        made.append(s)
+        return s
+
+    yield make
+    for s in made:
+        s.close()
+
+
+def wander(brick: SerialBrick, steps: int, sonar: bool = True) -> list[tuple[int, int, int, int]]:
+    """A reflex controller, one step per 250 ms: back off a bumper, else forward."""
+    seen = []
+    for _ in range(steps):
+        left, right = brick.sensor(S3), brick.sensor(S2)
+        d = brick.sensor_us(S4) if sonar else 0
+        turned = brick.motor_rotation_count(OUT_B)
+        brick.reset_rotation_count(OUT_BC)
+        assert left in (0, 1) and right in (0, 1) and 0 <= d <= 255
+        seen.append((left, right, d, turned))
+        if left or right:
+            brick.on_rev(OUT_C if right else OUT_B, 60)
+            brick.on_fwd(OUT_B if right else OUT_C, 20)
+        else:
+            brick.on_fwd(OUT_BC, 60)
+        brick.wait(250)
+    return seen
+
+
+def test_brick_api_drives_the_simulated_robot(served) -> None:
+    s = served()
+    with s.brick() as b:
+        assert 8500 <= b.battery_level() <= 9600
+        assert b.sleep_limit_ms == 600_000
+        x0, y0, _ = s.pose()
+        d0 = b.sensor_us(S4)
+        b.on_fwd(OUT_BC, 80)
+        for _ in range(4):
+            b.wait(250)
+        left, right = b.motor_rotation_count(OUT_C), b.motor_rotation_count(OUT_B)
+        x1, y1, h1 = s.pose()
+        assert y1 - y0 > 10 and abs(x1 - x0) < 3  # 1 s at power 80 drives north
+        # the encoders agree with the distance (sampled at the step's start, as the robot moves)
+        cm = (left + right) / 2 / 360 * math.pi * s.sim.spec.wheel_diameter_cm
+        assert abs(cm - (y1 - y0)) < 6
+        assert b.sensor_us(S4) < d0 - 8
+        b.reset_rotation_count(OUT_BC)
+        assert b.motor_rotation_count(OUT_B) == 0 == b.motor_rotation_count(OUT_C)
+        for _ in range(8):
+            b.wait(250)
+        assert b.sensor(S3) == 1 or b.sensor(S2) == 1  # reached the north wall (y = 70)
+        assert b.motor_rotation_count(OUT_B) > 0
+        with pytest.raises(PortError, match="no touch sensor on S4"):
+            b.sensor(S4)
+        with pytest.raises(PortError, match="single port"):
+            b.motor_rotation_count(OUT_BC)
+        with pytest.raises(PortError, match="-100..100"):
+            b.on_fwd(OUT_B, 101)
+    # close() braked the motors: the robot stays where it is
+    p1 = s.pose()
+    time.sleep(0.1)
+    p2 = s.pose()
+    assert math.hypot(p2[0] - p1[0], p2[1] - p1[1]) < 0.2
+    assert s.nxt._out[OUT_B].power == 0 and s.nxt._out[OUT_B].mode & 0x02
+
+
+def test_steps_are_paced_by_deadline_and_counted(served) -> None:
+    s = served()
+    with s.brick() as b:
+        wander(b, 2)
+        t = time.monotonic()
+        wander(b, 24)
+        wall = time.monotonic() - t
+        st = b.stats()
+    step = 0.25 / SCALE
+    assert 24 * step * 0.9 <= wall <= 24 * step + 0.25  # commands' latency is inside the step
+    assert st["steps"] == 26 and st["step_budget_ms"] == pytest.approx(12.5)
+    # read-ahead: touch x2, tacho x2, LSREAD in one burst; motors only when they change
+    assert st["round_trips_per_step"]["mean"] <= 1.3
+    assert 4 <= st["replies_per_step"]["mean"] <= 6
+    assert st["commands_per_step"]["max"] <= 10
+    assert st["timeouts"] == st["retries"] == st["i2c_failures"] == 0
+    json.dumps(st)  # the run loop writes it as JSON
+
+
+def test_slow_link_warns_that_commands_exceed_the_step(served) -> None:
+    s = served(latency_ms=30.0, time_scale=1.0)
+    with s.brick(time_scale=1.0, prefetch=False, timeout=1.0) as b:
+        b.sensor(S3), b.sensor(S2), b.motor_rotation_count(OUT_B), b.motor_rotation_count(OUT_C)
+        b.wait(100)  # 4 round trips of ~60 ms cannot fit in 100 ms
+        assert b.stats()["slow_steps"] == 1
+    assert any("more than the 100 ms step" in w for w in s.warnings)
+
+
+@pytest.mark.parametrize(
+    ("fault", "counter"),
+    [
+        ("drop:9", "retries"),
+        ("delay:9:150", "retries"),
+        ("split:2", None),
+        ("corrupt:6", "bad_replies"),
+        ("i2c-pending:3", "i2c_retries"),
+        ("i2c-busy:3", "i2c_retries"),
+    ],
+)
+def test_the_run_survives_each_fault(served, fault: str, counter: str | None) -> None:
+    s = served(fault)
+    with s.brick() as b:
+        seen = wander(b, 30)
+        st = b.stats()
+    assert len(seen) == 30
+    assert any(d < 255 for _, _, d, _ in seen)
+    if counter:
+        assert st[counter] > 0, st
+    assert st["i2c_failures"] == 0
+    # it drove: 30 steps of 250 ms, mostly at power 60 (~400 deg/s)
+    assert sum(abs(t) for *_, t in seen) > 1500
+
+
+def test_low_battery_is_reported_and_survived(served) -> None:
+    s = served("low-battery:6600")
+    with s.brick() as b:
+        assert 6400 <= b.battery_level() <= 6800
+        wander(b, 5)
+    assert any("6" in w and "mV" in w and "batteries" in w for w in s.warnings)
+
+
+def test_disconnect_raises_a_link_error_naming_the_device(served) -> None:
+    s = served("disconnect:40")
+    with s.brick() as b:
+        with pytest.raises(LinkError) as info:
+            wander(b, 100)
+    msg = str(info.value)
+    assert s.server.device in msg and "rfcomm bind" in msg and "--resume" in msg
+    assert "switched on" in msg
+
+
+def test_tcp_link_and_connect_spec(served) -> None:
+    s = served(pty=False)
+    host, port = s.server.tcp_address
+    assert host == "127.0.0.1"
+    with connect(f"tcp:{host}:{port}", time_scale=SCALE, timeout=0.3) as b:
+        assert b.port_url == f"socket://127.0.0.1:{port}"
+        wander(b, 5)
+        assert b.stats()["steps"] == 5
+
+
+def test_tcp_disconnect_then_reconnect(served) -> None:
+    s = served("disconnect:30", pty=False)
+    with pytest.raises(LinkError, match="lost the link"):
+        with s.brick() as b:
+            wander(b, 50)
+    with s.brick() as b:  # the server takes the next client, as a re-paired brick would
+        wander(b, 3)
+
+
+def test_no_brick_on_the_line_is_a_clear_error() -> None:
+    master, slave = os.openpty()  # a line nobody answers on
+    try:
+        t = time.monotonic()
+        with pytest.raises(LinkError, match="no answer from a brick on /dev/pts/"):
+            SerialBrick(os.ttyname(slave), timeout=0.2, retries=1)
+        assert time.monotonic() - t < 3
+    finally:
+        os.close(master)
+        os.close(slave)
+    with pytest.raises(LinkError, match="cannot open the brick's link /nonexistent/rfcomm9"):
+        SerialBrick("/nonexistent/rfcomm9")
+
+
+def test_brick_spec_forms() -> None:
+    assert parse_brick_spec("serial:/dev/rfcomm0") == "/dev/rfcomm0"
+    assert parse_brick_spec("serial:COM3") == "COM3"
+    assert parse_brick_spec("tcp:127.0.0.1:5000") == "socket://127.0.0.1:5000"
+    for bad in ("usb", "tcp:localhost", "serial:", "/dev/rfcomm0", "tcp:host:99999"):
+        with pytest.raises(RunError, match="serial:DEVICE .* or tcp:HOST:PORT"):
+            parse_brick_spec(bad)
+
+
+def test_bad_fault_spec_is_a_clear_error() -> None:
+    with pytest.raises(RunError, match="unknown fault"):
+        parse_fault("flood")
+    assert parse_fault("delay:3").value == 2500.0
