@@ -243,3 +243,33 @@ def test_bad_fault_spec_is_a_clear_error() -> None:
     with pytest.raises(RunError, match="unknown fault"):
         parse_fault("flood")
     assert parse_fault("delay:3").value == 2500.0
+
+
+def test_link_loss_mid_run_checkpoints_and_resume_continues(served, tmp_path) -> None:
+    from nxtsim.learning.run import RunOptions, run_task
+
+    s = served("disconnect:500", pty=False)  # about 100 steps in, once
+    host, port = s.server.tcp_address
+    out = tmp_path / "real-run"
+    opts = RunOptions(
+        controller="wander-1",
+        steps=240,
+        seed=1,
+        out=str(out),
+        brick=f"tcp:{host}:{port}",
+        time_scale=SCALE,
+        checkpoint_every=50,
+    )
+    first = run_task(opts, plots=False)
+    assert first.status == "link-lost"
+    assert f"socket://{host}:{port}" in first.message and "--resume" in first.message
+    ck = json.loads((out / "checkpoint.json").read_text())
+    rows = (out / "steps.csv").read_text().splitlines()[1:]
+    assert 50 < ck["step"] < 240 and ck["step"] == first.summary["steps"] == len(rows)
+
+    second = run_task(resume=out, plots=False)  # the same --brick, as `nxtsim run --resume DIR`
+    assert second.status == "complete" and second.summary["steps"] == 240
+    rows = (out / "steps.csv").read_text().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in rows] == list(range(1, 241))  # no step lost or doubled
+    link = json.loads((out / "timing.json").read_text())["link"]
+    assert link["steps"] == 240 - ck["step"] and link["round_trips_per_step"]["mean"] < 1.5
