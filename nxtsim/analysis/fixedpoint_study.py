@@ -1,0 +1,264 @@
+"""The paper's section 5.1 analyses, computed by running the project's own arithmetic.
+
+* :func:`overflow_study` (5.1.2, Table 4): the value Q converges to for each gamma, with R = 1 on a
+  single state that loops to itself (V(s') = Q), by iterating eq. (9) in float
+  (:func:`~nxtsim.learning.fixedpoint.q_update_float`) until it stops changing: that is Table 4's
+  ``Q_max`` = R / (1 - gamma). Then what the table leaves out, from eq. (10) itself
+  (:func:`~nxtsim.learning.fixedpoint.q_update_fixed_terms`): where the fixed point really settles
+  (truncating division stalls it below R / (1 - gamma)), the largest exact intermediate on the way
+  and at the limit, whether it fits a ``bits``-bit long, what the brick's 32-bit run does (the
+  first overflow, its term and Q), and the safe region of gamma, FP and the largest reward.
+* :func:`precision_study` (5.1.3): fixed and float learners on the same random streams of a model.
+* :func:`memory_study` (5.1.4): bytes of each task's tables against the NXT's 64 KB of RAM.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..learning.fixedpoint import (
+    FP_DEFAULT,
+    LONG_BITS,
+    int_range,
+    q_update_fixed_terms,
+    q_update_float,
+    to_fixed,
+)
+
+__all__ = [
+    "TABLE4_GAMMAS",
+    "TABLE4_PAPER",
+    "NXT_RAM_BYTES",
+    "converge_float",
+    "converge_fixed",
+    "overflow_study",
+    "precision_study",
+    "memory_study",
+]
+
+TABLE4_GAMMAS = (0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
+#: Table 4 as printed: Q_max in units of FP * R
+TABLE4_PAPER = {0.5: 2.0, 0.6: 2.5, 0.7: 3.33, 0.8: 5.0, 0.9: 10.0, 0.95: 20.0, 0.99: 100.0}
+NXT_RAM_BYTES = 64 * 1024  # the NXT's ARM7 has 64 KB of RAM
+LONG_BYTES = 4  # an NXC long (Table 5: "Q-matrix cell size 4 bytes")
+
+
+def converge_float(
+    gamma: float, r: float = 1.0, alpha: float = 0.02, tol: float = 1e-12
+) -> tuple[float, int]:
+    """(limit, steps) of eq. (9) on the self-loop, iterated until a step changes Q by < tol."""
+    q, steps = 0.0, 0
+    while True:
+        steps += 1
+        new = q_update_float(q, r, q, alpha, gamma)
+        if abs(new - q) < tol:
+            return new, steps
+        q = new
+
+
+def converge_fixed(
+    gamma: float,
+    r: float = 1.0,
+    alpha: float = 0.02,
+    fp: int = FP_DEFAULT,
+    bits: int = 64,
+    max_steps: int = 1_000_000,
+) -> dict:
+    """Eq. (10) on the self-loop from Q = 0 until Q stops changing (or ``max_steps``).
+
+    Returns ``q`` (fixed-point int), ``steps``, ``converged``, ``overflows`` (count of overflowed
+    intermediates), ``first_overflow`` (step, Q before, term, exact, wrapped, or None) and the
+    largest exact intermediate ``max_term`` / ``max_term_name``."""
+    a_fp, g_fp, r_fp = to_fixed(alpha, fp), to_fixed(gamma, fp), to_fixed(r, fp)
+    q, n_ov, first = 0, 0, None
+    max_term, max_name = 0, ""
+    for step in range(1, max_steps + 1):
+        new, ov, terms = q_update_fixed_terms(q, r_fp, q, a_fp, g_fp, fp, bits)
+        for name, v in terms.items():
+            if abs(v) > max_term:
+                max_term, max_name = abs(v), name
+        if ov:
+            n_ov += len(ov)
+            if first is None:
+                first = {"step": step, "q": q / fp, "term": ov[0].term, "exact": ov[0].exact,
+                         "wrapped": ov[0].wrapped}  # fmt: skip
+        if new == q:
+            return {"q": q, "steps": step, "converged": True, "overflows": n_ov,
+                    "first_overflow": first, "max_term": max_term, "max_term_name": max_name}  # fmt: skip
+        q = new
+    return {"q": q, "steps": max_steps, "converged": False, "overflows": n_ov,
+            "first_overflow": first, "max_term": max_term, "max_term_name": max_name}  # fmt: skip
+
+
+def _limit_terms(gamma: float, r: float, alpha: float, fp: int) -> tuple[int, str]:
+    """Largest exact intermediate of eq. (10) with Q = V at the limit FP * R / (1 - gamma)."""
+    qlim = to_fixed(r / (1.0 - gamma), fp)
+    _, _, terms = q_update_fixed_terms(qlim, to_fixed(r, fp), qlim, to_fixed(alpha, fp),
+                                       to_fixed(gamma, fp), fp, 128)  # fmt: skip
+    name = max(terms, key=lambda k: abs(terms[k]))
+    return abs(terms[name]), name
+
+
+def _fits(gamma: float, r: float, alpha: float, fp: int, bits: int) -> bool:
+    return _limit_terms(gamma, r, alpha, fp)[0] <= int_range(bits)[1]
+
+
+def overflow_study(
+    fp: int = FP_DEFAULT,
+    bits: int = LONG_BITS,
+    alpha: float = 0.02,
+    r_max: float = 1.0,
+    gammas: Sequence[float] = TABLE4_GAMMAS,
+) -> dict:
+    """Table 4 and the overflow limits (module docstring); JSON-able."""
+    hi = int_range(bits)[1]
+    rows = []
+    for g in gammas:
+        q_float, float_steps = converge_float(g, r_max, alpha)
+        exact = converge_fixed(g, r_max, alpha, fp, bits=128)
+        lim, lim_name = _limit_terms(g, r_max, alpha, fp)
+        if exact["max_term"] >= lim:
+            biggest, biggest_name = exact["max_term"], exact["max_term_name"]
+        else:
+            biggest, biggest_name = lim, lim_name
+        brick = converge_fixed(g, r_max, alpha, fp, bits=bits, max_steps=max(exact["steps"], 1000))
+        q_fixed = exact["q"] / fp / r_max
+        rows.append(
+            {
+                "gamma": g,
+                "q_max": round(q_float / r_max, 6),
+                "q_max_paper": TABLE4_PAPER.get(g),
+                "float_steps": float_steps,
+                "q_fixed": round(q_fixed, 6),
+                "truncation_bias": round(q_float / r_max - q_fixed, 6),
+                "fixed_steps": exact["steps"],
+                "max_intermediate": int(biggest),
+                "max_intermediate_term": biggest_name,
+                "fits_32bit": bool(biggest <= int_range(32)[1]),
+                f"fits_{bits}bit": bool(biggest <= hi),
+                "brick_overflows": brick["overflows"],
+                "brick_first_overflow": brick["first_overflow"],
+                "brick_q_final": brick["q"] / fp,
+            }
+        )
+    # safe region: the largest gamma (R = r_max) for several FP, the largest reward per gamma
+    grid = np.round(np.arange(0.5, 0.9995, 0.0005), 4)
+    fp_rows = []
+    for f in sorted({100, 1000, fp, 10000, 100000}):
+        ok = [float(g) for g in grid if _fits(float(g), r_max, alpha, f, bits)]
+        fp_rows.append({"fp": f, "max_gamma": max(ok) if ok else None})
+    r_rows = []
+    for g in gammas:
+        lim, _ = _limit_terms(g, 1.0, alpha, fp)
+        r_rows.append({"gamma": g, "max_reward": round(hi / lim, 4)})
+    return {
+        "fp": fp,
+        "bits": bits,
+        "alpha": alpha,
+        "r_max": r_max,
+        "max_long": hi,
+        "rows": rows,
+        "safe_region": {
+            "rule": "every intermediate of eq. (10) at Q = V = FP*R/(1-gamma) must be <= max_long; "
+            "the largest is (FP - alpha_FP)*Q_FP or gamma_FP*V_FP, about FP^2 * R / (1 - gamma), "
+            "so R / (1 - gamma) <= max_long / (FP * max(FP - alpha_FP, gamma_FP))",
+            "max_gamma_by_fp": fp_rows,
+            "max_reward_by_gamma": r_rows,
+        },
+    }
+
+
+def precision_study(
+    model=None,
+    *,
+    steps: int = 2000,
+    seeds: int = 20,
+    seed: int = 0,
+    alpha: float = 0.02,
+    gamma: float = 0.9,
+    epsilon: float = 0.3,
+    fp: int = FP_DEFAULT,
+) -> dict:
+    """Fixed point against float64 on the same random streams (learner i of both runs draws the
+    same uniforms). Trajectories part once a tiny Q difference changes a greedy choice, so the
+    Q difference measures both rounding and that divergence. ``model`` defaults to the
+    illustrative wander-1 model. Also the downward bias of truncation on the self-loop."""
+    from ..learning.qlearning import EpsilonGreedy, Greedy
+    from .examples import illustrative_wander1_model, single_state_model
+    from .model import value_iteration
+    from .vectorised import run_vectorised
+
+    model = model if model is not None else illustrative_wander1_model()
+    kw = dict(n_learners=seeds, seed=seed, alpha=alpha, gamma=gamma,
+              exploration=EpsilonGreedy(epsilon), fp=fp)  # fmt: skip
+    fx = run_vectorised(model, steps, arithmetic="fixed", **kw)
+    fl = run_vectorised(model, steps, arithmetic="float", **kw)
+    dq = fx.q - fl.q
+    same_policy = (fx.policy == fl.policy).all(axis=1)
+    sol = value_iteration(model, gamma)
+    opt = np.array([[a in sol.policy_sets[s] for s, a in enumerate(p)] for p in fx.policy])
+    optf = np.array([[a in sol.policy_sets[s] for s, a in enumerate(p)] for p in fl.policy])
+    loop = single_state_model(1.0)
+    loop_steps = int(30 / (alpha * (1 - gamma)))
+    lx = run_vectorised(loop, loop_steps, n_learners=1, exploration=Greedy(), alpha=alpha,
+                        gamma=gamma, fp=fp)  # fmt: skip
+    lf = run_vectorised(loop, loop_steps, n_learners=1, exploration=Greedy(), alpha=alpha,
+                        gamma=gamma, arithmetic="float")  # fmt: skip
+    return {
+        "model": model.provenance.get("source"),
+        "steps": steps,
+        "seeds": seeds,
+        "alpha": alpha,
+        "gamma": gamma,
+        "epsilon": epsilon,
+        "fp": fp,
+        "max_abs_dq": float(np.abs(dq).max()),
+        "mean_abs_dq": float(np.abs(dq).mean()),
+        "mean_dq": float(dq.mean()),
+        "max_rel_dq": float((np.abs(dq) / np.maximum(np.abs(fl.q), 1e-9)).max()),
+        "policy_agreement": float(same_policy.mean()),
+        "optimal_fixed": float(opt.all(axis=1).mean()),
+        "optimal_float": float(optf.all(axis=1).mean()),
+        "self_loop": {
+            "steps": loop_steps,
+            "q_fixed": float(lx.q[0, 0, 0]),
+            "q_float": float(lf.q[0, 0, 0]),
+            "limit": 1.0 / (1.0 - gamma),
+            "bias": float(lf.q[0, 0, 0] - lx.q[0, 0, 0]),
+        },
+    }
+
+
+def memory_study(tasks: Sequence[str] | None = None, long_bytes: int = LONG_BYTES) -> dict:
+    """Bytes of each task's tables on the brick with ``long_bytes``-byte cells: Q (S x A), V (S),
+    Policy (S), exploration counts (S x A), frequentist counts (S x A x S')."""
+    from .tasks import TASKS, task_info
+
+    rows = []
+    for name in tasks or list(TASKS):
+        t = task_info(name)
+        S, A = t.n_states, t.n_actions
+        tables = {
+            "Q": S * A * long_bytes,
+            "V": S * long_bytes,
+            "Policy": S * long_bytes,
+            "exploration": S * A * long_bytes,
+            "frequentist": S * A * S * long_bytes,
+        }
+        core = tables["Q"] + tables["V"] + tables["Policy"] + tables["exploration"]
+        total = core + tables["frequentist"]
+        rows.append(
+            {
+                "task": t.name,
+                "n_states": S,
+                "n_actions": A,
+                "bytes": tables,
+                "learning_bytes": core,
+                "total_bytes": total,
+                "learning_percent": round(100.0 * core / NXT_RAM_BYTES, 3),
+                "total_percent": round(100.0 * total / NXT_RAM_BYTES, 3),
+            }
+        )
+    return {"ram_bytes": NXT_RAM_BYTES, "long_bytes": long_bytes, "rows": rows}
