@@ -273,3 +273,83 @@ def test_link_loss_mid_run_checkpoints_and_resume_continues(served, tmp_path) ->
     assert [int(r.split(",")[0]) for r in rows] == list(range(1, 241))  # no step lost or doubled
     link = json.loads((out / "timing.json").read_text())["link"]
     assert link["steps"] == 240 - ck["step"] and link["round_trips_per_step"]["mean"] < 1.5
+
+
+def _step_figures(path) -> dict[str, float]:
+    import csv
+
+    with open(path, encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    s1a4 = [float(r["reward"]) for r in rows if r["s"] == "s1" and r["a"] == "a4"]
+    return {
+        "steps": len(rows),
+        "mean_reward": sum(float(r["reward"]) for r in rows) / len(rows),
+        "in_s1": sum(r["s"] == "s1" for r in rows) / len(rows),
+        "forward_ok": sum(v == 1 for v in s1a4) / len(s1a4),
+    }
+
+
+def test_wander1_over_serial_sees_the_world_the_simulation_shows(served, tmp_path) -> None:
+    """The same learner, seed and arena on the Simulation and over SerialBrick -> pty -> emulated
+    brick at 20 x: the world it learns from (rewards, time free of contact, forward success)
+    agrees within the noise of a short run. Many-seed figures: benchmarks/serial_bench.py."""
+    from nxtsim.learning.run import RunOptions, run_task
+
+    steps, seed = 320, 2
+    run_task(
+        RunOptions(controller="wander-1", steps=steps, seed=seed, out=str(tmp_path / "sim")),
+        plots=False,
+    )
+    s = served(seed=seed)
+    s.sim.place_robot(*nxtsim.Simulation(arena="A", seed=seed).robot_pose())  # the default start
+    result = run_task(
+        RunOptions(
+            controller="wander-1",
+            steps=steps,
+            seed=seed,
+            out=str(tmp_path / "serial"),
+            brick=f"serial:{s.server.device}",
+            time_scale=SCALE,
+        ),
+        plots=False,
+    )
+    assert result.status == "complete"
+    direct = _step_figures(tmp_path / "sim" / "steps.csv")
+    serial = _step_figures(tmp_path / "serial" / "steps.csv")
+    assert direct["steps"] == serial["steps"] == steps
+    assert abs(direct["mean_reward"] - serial["mean_reward"]) < 0.15, (direct, serial)
+    assert abs(direct["in_s1"] - serial["in_s1"]) < 0.12, (direct, serial)
+    assert abs(direct["forward_ok"] - serial["forward_ok"]) < 0.15, (direct, serial)
+    assert serial["forward_ok"] > 0.5  # forward in s1 mostly pays: the link does not blur it
+
+
+def test_nxtsim_serve_prints_its_device_first_and_serves(tmp_path) -> None:
+    import select
+    import signal
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "nxtsim", "serve", "--pty", "--time-scale", "20", "--seed", "4"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        ready, _, _ = select.select([proc.stdout], [], [], 20.0)
+        assert ready, "nxtsim serve printed nothing within 20 s"
+        first = proc.stdout.readline()
+        assert first.startswith("device: /dev/pts/"), first
+        with SerialBrick(first.split(": ", 1)[1].strip(), time_scale=SCALE, timeout=1.0) as b:
+            b.on_fwd(OUT_BC, 50)
+            for _ in range(4):
+                b.wait(250)
+            assert b.motor_rotation_count(OUT_B) > 100
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+    assert proc.returncode == 0, proc.stderr.read()
