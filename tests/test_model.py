@@ -151,3 +151,37 @@ def test_model_command(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "never seen" in text and "(s1, a1)" in text
     assert FrequentistModel.load(out).n_samples == 3
+
+
+def test_collect_builds_a_model_from_random_steps(tmp_path, capsys):
+    out = tmp_path / "rw.npz"
+    rc = main(["collect", "random_walk", "--arena", "A", "--steps", "1500", "--seed", "3",
+               "--out", str(out), "--keep-run", str(tmp_path / "run")])  # fmt: skip
+    assert rc == 0
+    m = FrequentistModel.load(out)
+    assert m.n_samples == 1500 and (m.n_states, m.n_actions) == (4, 4)
+    prov = m.provenance
+    assert prov["task"] == "wander-1" and prov["arena"] == "A" and prov["seed"] == 3
+    assert prov["counts"] == 1500 and prov["controller"] == "random_walk"
+    # uniform actions: each action about a quarter of the steps
+    per_action = m.counts.sum(axis=(0, 2)) / 1500
+    assert (abs(per_action - 0.25) < 0.05).all()
+    # moving forward with no contact and staying free earns the forward reward
+    assert m.reward_mean[0, 3, 0] == pytest.approx(1.0)
+    # the kept steps.csv rebuilds the very same model
+    again = FrequentistModel.from_steps_csv(tmp_path / "run" / "steps.csv", "wander-1")
+    assert np.array_equal(again.counts, m.counts)
+
+
+@pytest.mark.xfail(
+    reason="simulator physics: in a 20000-step random walk (seed 0) turning right frees the left "
+    "bumper in 47 % of steps and turning left in 64 %, so value iteration gives s2 -> a2, "
+    "s3 -> a3 instead of Table 5; reported to the lead",
+    strict=False,
+)
+def test_collected_wander1_model_solves_to_table5(tmp_path):
+    from nxtsim.analysis.collect import collect_model
+
+    model, _ = collect_model("random_walk", arena="A", steps=20000, seed=0)
+    sol = value_iteration(model, 0.9)
+    assert sol.policy_sets == task_info("wander-1").expected

@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..analysis.model import FrequentistModel, value_iteration
-    from ..analysis.tasks import task_info
+    from ..analysis.tasks import TASKS, task_info
     from ..errors import ModelError
     from ..learning.policy import format_policy_table
 
@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     sol = value_iteration(model, args.gamma, tie_tol=args.tie_tol)
     task = args.task or model.provenance.get("task")
     info = None
-    if task:
+    if task and (args.task or task in TASKS):
         info = task_info(task)
         if (info.n_states, info.n_actions) != (model.n_states, model.n_actions):
             raise ModelError(

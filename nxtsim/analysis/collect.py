@@ -1,0 +1,68 @@
+"""Data collection for the off-line model (paper 4.3.2): random actions in the simulator.
+
+"At each step an action was selected according to a discrete uniform distribution": the run goes
+through the ordinary run loop (:func:`nxtsim.learning.run.run_task`) with epsilon = 1, so every
+action is the learner's uniform draw (the controller's states, actions and rewards are untouched);
+the model is then built from the run's ``steps.csv`` exactly as ``nxtsim model`` does, so a
+simulated collection and a real brick's log give the same kind of file.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from .model import FrequentistModel
+from .tasks import TASKS
+
+__all__ = ["collect_model"]
+
+
+def _task_of(summary: dict) -> str | None:
+    if summary.get("task") in TASKS:
+        return summary["task"]
+    q = summary.get("q") or []
+    sizes = (len(q), len(q[0]) if q else 0)
+    same = [t.name for t in TASKS.values() if (t.n_states, t.n_actions) == sizes]
+    return same[0] if len(same) == 1 else None
+
+
+def collect_model(
+    controller: str = "random_walk",
+    *,
+    arena: str = "A",
+    steps: int = 20000,
+    seed: int = 0,
+    out: str | os.PathLike | None = None,
+    keep_run: str | os.PathLike | None = None,
+    progress: bool = False,
+) -> tuple[FrequentistModel, Path | None]:
+    """Run ``controller`` with uniformly random actions and return its model (saved to ``out``
+    when given). Provenance: task, controller, arena, steps, seed, counts, source."""
+    from ..learning.run import RunOptions, run_task
+
+    run_dir = Path(keep_run) if keep_run else Path(tempfile.mkdtemp(prefix="nxtsim-collect-"))
+    try:
+        opts = RunOptions(controller=controller, arena=arena, steps=steps, seed=seed,
+                          out=str(run_dir), epsilon=1.0)  # fmt: skip
+        result = run_task(opts, progress=progress, plots=False)
+        s = result.summary
+        q = s.get("q") or []
+        model = FrequentistModel.from_steps_csv(
+            run_dir / "steps.csv", n_states=len(q), n_actions=len(q[0])
+        )
+        model.provenance.update(
+            task=_task_of(s),
+            controller=s.get("controller") or controller,
+            arena=s.get("arena", arena),
+            seed=seed,
+            steps=model.n_samples,
+            source=f"nxtsim collect {controller} --arena {arena} --steps {steps} --seed {seed}",
+        )
+    finally:
+        if not keep_run:
+            shutil.rmtree(run_dir, ignore_errors=True)
+    path = model.save(out) if out is not None else None
+    return model, path
