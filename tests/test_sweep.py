@@ -96,3 +96,15 @@ def test_sweep_command_writes_csv_and_pngs(model_path, tmp_path, capsys):
         assert (out / name).stat().st_size > 1000
     assert main(["sweep", "--out", str(out)]) == 2
     assert "MODEL.npz or --physics" in capsys.readouterr().err
+
+
+def test_physics_sweep_serial_equals_process_pool(tmp_path):
+    units = make_units("physics", alphas=[0.02], gammas=[0.9], epsilons=[0.3], seeds=2, steps=150,
+                       controller="wander-1", arena="A")  # fmt: skip
+    assert len(units) == 2 and {u["seed_index"] for u in units} == {0, 1}
+    serial = run_sweep(units, tmp_path / "s", executor="serial", plots=False)
+    pool = run_sweep(units, tmp_path / "p", executor="process", workers=2, plots=False)
+    assert serial == pool and len(serial) == 1
+    assert serial[0]["regret_mean"] is None and 0.0 <= serial[0]["success_rate"] <= 1.0
+    lines = (tmp_path / "s" / "units.jsonl").read_text().splitlines()
+    assert all("policy" in json.loads(x)["result"] for x in lines)
