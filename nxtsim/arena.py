@@ -317,7 +317,8 @@ class _ArenaReader:
         if not parts:
             return None
         table, index, start = parts[0], 0, 0
-        key = parts[-1] if not parts[-1].startswith("[") else None
+        names = [p for p in parts[1:] if not p.startswith("[")]
+        key = names[-1] if names else None
         if len(parts) > 1 and parts[1].startswith("["):
             index = int(parts[1][1:-1])
             count = -1
@@ -537,10 +538,6 @@ def _validate_geometry(
     enc_field = "enclosure.polygon" if not _is_origin_rectangle(list(enc)) else "enclosure"
     if len(enc) < 3:
         raise fail(enc_field, f"the enclosure is open: it needs at least 3 corners, got {len(enc)}")
-    if abs(polygon_area(enc)) < 1e-6:
-        raise fail(
-            enc_field, "the enclosure is open: its corners enclose no area (all on one line)"
-        )
     crossing = polygon_self_intersects(enc)
     if crossing:
         i, j = crossing
@@ -548,6 +545,10 @@ def _validate_geometry(
             enc_field,
             f"the enclosure intersects itself: edge {i} (corner {i} to {(i + 1) % len(enc)}) "
             f"crosses edge {j}; the corners must go round the boundary once",
+        )
+    if abs(polygon_area(enc)) < 1e-6:
+        raise fail(
+            enc_field, "the enclosure is open: its corners enclose no area (all on one line)"
         )
     for i, w in enumerate(arena.walls):
         if w.start == w.end:

@@ -32,16 +32,16 @@ class RobotSpec:
     wheel_diameter_cm: float = 5.6  # 56 x 26 tyre; 4.32 for the 43.2 mm tyre
     track_cm: float = 11.0  # between the wheels' contact points (paper 4.1)
     chassis_back_cm: float = -12.0  # rear edge of the chassis (caster end)
-    chassis_front_cm: float = 4.0  # front edge of the chassis, behind the bumper bar
+    chassis_front_cm: float = 6.0  # front edge of the chassis (brick and wheels)
     chassis_half_width_cm: float = 7.0  # wheels included
-    bumper_x_cm: float = 8.0  # the bumper bar's front face
+    bumper_x_cm: float = 10.0  # the bar's front face; the touch sensors sit between (~5 cm long)
     bumper_half_width_cm: float = 8.5  # the bar is wider than the wheels
     bumper_wing_cm: float = 3.5  # length of each wing, angled back at the bar's ends
     bumper_wing_angle_deg: float = 45.0  # wing angle back from the bar
     bumper_overlap_cm: float = 1.5  # half-width of the middle zone that presses both sensors
-    bumper_travel_cm: float = 0.3  # how close a solid must come to press the bar
+    touch_force_n: float = 1.0  # force along a touch sensor's axis that clicks it (N)
     caster_x_cm: float = -10.0  # caster contact point
-    sonar_x_cm: float = -11.0  # sonar on the brick, 19 cm behind the bumper bar
+    sonar_x_cm: float = -9.0  # sonar on top of the brick, 19 cm behind the bumper bar
     sonar_y_cm: float = 0.0
     # --- mass ---
     mass_kg: float = 0.65

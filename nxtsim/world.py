@@ -49,6 +49,8 @@ class World:
         self.space = space = pymunk.Space()
         space.iterations = 10
         space.collision_slop = 0.05  # cm
+        self._deg_to_cm = spec.wheel_circumference_cm / 360.0
+        self._substep_s = spec.substep_ms / 1000.0
         self._build_arena(arena)
         self._build_robot(spec)
         self.left_motor = Motor(spec, spec.motor_gain_left)
@@ -56,11 +58,8 @@ class World:
         self.battery = Battery(spec)
         self.sonar = Ultrasonic(spec, rng)
         self._sonar_filter = pymunk.ShapeFilter(group=ROBOT_GROUP)
-        self._wall_filter = pymunk.ShapeFilter(mask=_CAT_WALL)
         self._touch_cache_ms = -1.0
         self._touch = (0, 0)
-        self._deg_to_cm = spec.wheel_circumference_cm / 360.0
-        self._substep_s = spec.substep_ms / 1000.0
         self.place_robot(arena.start)
 
     # ------------------------------------------------------------------ construction
@@ -114,6 +113,10 @@ class World:
             body, [(spec.chassis_front_cm, -2), (bx, -2), (bx, 2), (spec.chassis_front_cm, 2)]
         )
         self.bumper_shapes = (bar, wing_l, wing_r)
+        self._bumper_set = set(self.bumper_shapes)
+        self._push = [0.0, 0.0]
+        # the plunger threshold as the impulse of one substep (kg cm/s); 1 N = 100 kg cm/s^2
+        self._touch_impulse = spec.touch_force_n * 100.0 * self._substep_s
         self.robot_shapes = (chassis, arm, bar, wing_l, wing_r)
         robot_filter = pymunk.ShapeFilter(group=ROBOT_GROUP, categories=_CAT_ROBOT)
         for s in self.robot_shapes:
@@ -121,14 +124,26 @@ class World:
             s.elasticity = 0.0
             s.filter = robot_filter
         drive = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        self.body, self.drive = body, drive
+        self.space.add(body, drive, *self.robot_shapes)
+        self.wheel_joints: list[pymunk.PivotJoint] = []
+        self._caster: pymunk.PivotJoint | None = None
+        self._make_joints()
+        if _cp is not None:
+            self._c_space, self._c_body, self._c_drive = self.space._space, body._body, drive._body
+
+    def _make_joints(self) -> None:
+        """(Re)create the friction joints: new joints carry no cached impulse from before."""
+        spec, body, drive = self.spec, self.body, self.drive
+        if self.wheel_joints:
+            self.space.remove(*self.wheel_joints, self._caster)
         half = spec.track_cm / 2
         wheel_force = spec.wheel_mu * spec.mass_kg * spec.axle_load_fraction / 2 * G_CM_S2
         self.wheel_joints = []
         for y in (half, -half):
             j = pymunk.PivotJoint(drive, body, (0.0, y), (0.0, y))
-            j.max_bias = 0.0
+            j.max_bias = 0.0  # friction only: no position correction
             j.max_force = wheel_force
-            j.collide_bodies = False
             self.wheel_joints.append(j)
         caster = pymunk.PivotJoint(
             self.space.static_body, body, (0.0, 0.0), (spec.caster_x_cm, 0.0)
@@ -138,23 +153,21 @@ class World:
             spec.caster_rolling_mu * spec.mass_kg * (1 - spec.axle_load_fraction) * G_CM_S2
         )
         self._caster = caster
-        self.body, self.drive = body, drive
-        self.space.add(body, drive, *self.robot_shapes, *self.wheel_joints, caster)
-        self.space.step(1e-6)  # let pymunk run its one-off checks before the C layer is used
-        if _cp is not None:
-            self._c_space, self._c_body, self._c_drive = self.space._space, body._body, drive._body
+        self.space.add(*self.wheel_joints, caster)
 
     # ------------------------------------------------------------------ robot pose
     def place_robot(self, pose: Pose) -> None:
         """Put the robot at ``pose`` (cm, degrees), at rest."""
         b = self.body
+        b.angle = math.radians(pose.heading)  # first: turning moves the origin about the cog
         b.position = (pose.x, pose.y)
-        b.angle = math.radians(pose.heading)
         b.velocity = (0.0, 0.0)
         b.angular_velocity = 0.0
         self.left_motor.speed_dps = self.right_motor.speed_dps = 0.0
+        self._make_joints()
         self._sync_drive(0.0, 0.0)
         self.space.reindex_shapes_for_body(b)
+        self.space.step(self._substep_s)  # at rest: settles contacts, moves nothing
         self._touch_cache_ms = -1.0
 
     def pose(self) -> tuple[float, float, float]:
@@ -219,40 +232,43 @@ class World:
 
     # ------------------------------------------------------------------ sensors
     def bumpers(self) -> tuple[int, int]:
-        """(left, right) bumper switches: 1 where a solid presses that half of the bar.
+        """(left, right) bumper switches: 1 where the bar is pushed back hard enough on that half.
 
-        The bar is one piece across the front, wider than the wheels, with wings angled back; a
-        contact left of ``-bumper_overlap_cm`` presses the left switch, right of ``+overlap`` the
-        right one, in between both (DESIGN.md section 5).
+        The bar is one piece across the front, wider than the wheels, with wings angled back, on
+        two touch sensors. A sensor's plunger feels only the force along the robot's axis, and
+        clicks past ``touch_force_n``: a wing sliding along a wall at a shallow angle may not press
+        it, a corner dug into a wall does. A contact left of ``-bumper_overlap_cm`` loads the left
+        sensor, right of ``+overlap`` the right one, in between both (DESIGN.md section 5).
         """
         if self._touch_cache_ms == self.time_ms:
             return self._touch
-        spec = self.spec
-        left = right = 0
-        overlap = spec.bumper_overlap_cm
-        body = self.body
-        travel = spec.bumper_travel_cm
-        bb = self.bumper_shapes[0].bb
-        for wing in self.bumper_shapes[1:]:
-            bb = bb.merge(wing.bb)
-        bb = pymunk.BB(bb.left - travel, bb.bottom - travel, bb.right + travel, bb.top + travel)
-        if not self.space.bb_query(bb, self._wall_filter):
-            self._touch = (0, 0)
-            self._touch_cache_ms = self.time_ms
-            return self._touch
-        for shape in self.bumper_shapes:
-            for hit in self.space.shape_query(shape):
-                for p in hit.contact_point_set.points:
-                    if p.distance > travel:
-                        continue
-                    y = body.world_to_local(p.point_a).y
-                    if y > -overlap:
-                        left = 1
-                    if y < overlap:
-                        right = 1
-        self._touch = (left, right)
+        push = self._push
+        push[0] = push[1] = 0.0
+        self.body.each_arbiter(self._visit_arbiter)
+        limit = self._touch_impulse
+        self._touch = (int(push[0] > limit), int(push[1] > limit))
         self._touch_cache_ms = self.time_ms
         return self._touch
+
+    def _visit_arbiter(self, arbiter: pymunk.Arbiter) -> None:
+        sa, sb = arbiter.shapes
+        body = self.body
+        mine = sa if sa.body is body else sb
+        if mine not in self._bumper_set:
+            return
+        points = arbiter.contact_point_set.points
+        if not points:
+            return
+        imp = arbiter.total_impulse
+        angle = body.angle
+        along_axis = abs(imp.x * math.cos(angle) + imp.y * math.sin(angle)) / len(points)
+        overlap = self.spec.bumper_overlap_cm
+        for p in points:
+            y = body.world_to_local(p.point_a if mine is sa else p.point_b).y
+            if y > -overlap:
+                self._push[0] += along_axis
+            if y < overlap:
+                self._push[1] += along_axis
 
     def sonar_reading(self) -> int:
         """The ultrasonic sensor's reading now (cm, 255 = no echo), held between its samples."""

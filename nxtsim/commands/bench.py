@@ -1,0 +1,115 @@
+"""``nxtsim bench``: the performance figures of DESIGN.md section 6, as text or one JSON object."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+
+NAME = "bench"
+HELP = "measure simulation, learning and model speed (targets: DESIGN.md section 6)"
+
+STEP_MS = 250  # ms of simulated time per control step
+
+#: key -> (module in nxtsim.benchmarks, function, keyword arguments, target, unit)
+FIGURES = {
+    "physics_steps_per_s": ("physics_bench", "physics_loop", {}, 20000, "control steps/s"),
+    "physics_sonar_steps_per_s": (
+        "physics_bench",
+        "physics_loop",
+        {"sonar": True},
+        10000,
+        "control steps/s",
+    ),
+    "wander1_steps_per_s": (
+        "physics_bench",
+        "learning_loop",
+        {"controller": "wander-1"},
+        20000,
+        "learning steps/s",
+    ),
+    "wander3_steps_per_s": (
+        "physics_bench",
+        "learning_loop",
+        {"controller": "wander-3"},
+        10000,
+        "learning steps/s",
+    ),
+    "physics_parallel_speedup_2_procs": ("physics_bench", "parallel_speedup", {}, 1.7, "x"),
+    "model_q_updates_per_s": ("model_bench", "bench_model_q_updates", {}, 1e7, "Q-updates/s"),
+    "physics_sweep_speedup_2_workers": ("sweep_bench", "bench_physics_sweep_speedup", {}, 1.7, "x"),
+    "viewer_steps_per_s": ("viewer_bench", "bench_viewer", {}, None, "learning steps/s"),
+    "serial_wander2_step_ms": ("serial_bench", "bench_wander2_step", {}, 250, "ms per step"),
+}
+REALTIME = (
+    "physics_steps_per_s",
+    "physics_sonar_steps_per_s",
+    "wander1_steps_per_s",
+    "wander3_steps_per_s",
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--only",
+        nargs="+",
+        metavar="KEY",
+        choices=sorted(FIGURES),
+        help="measure only these figures",
+    )
+
+
+def measure(keys=None, echo=None) -> dict:
+    """Run the benchmarks; returns the figures (skipped ones say why under ``skipped``)."""
+    out: dict = {}
+    skipped: dict = {}
+    for key in keys or FIGURES:
+        module_name, func, kwargs, _, _ = FIGURES[key]
+        try:
+            module = importlib.import_module(f"nxtsim.benchmarks.{module_name}")
+            fn = getattr(module, func)
+        except (ImportError, AttributeError) as exc:
+            skipped[key] = f"not available: {exc}"
+            continue
+        value = fn(**kwargs)
+        if isinstance(value, dict):
+            out.update(value)
+        else:
+            out[key] = value
+        if key in REALTIME:
+            out[key.replace("_steps_per_s", "_realtime_factor")] = value * STEP_MS / 1000.0
+        if echo:
+            echo(key, out)
+    if skipped:
+        out["skipped"] = skipped
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    def echo(key, out):
+        if not args.json:
+            _, _, _, target, unit = FIGURES[key]
+            value = out.get(key)
+            if isinstance(value, (int, float)):
+                mark = (
+                    ""
+                    if target is None
+                    else (
+                        "  ok"
+                        if (value >= target if key != "serial_wander2_step_ms" else value <= target)
+                        else "  below target"
+                    )
+                )
+                tgt = "" if target is None else f" (target {target:,g})"
+                print(f"{key:<36} {value:>14,.1f} {unit}{tgt}{mark}", flush=True)
+
+    figures = measure(args.only, echo)
+    if args.json:
+        json.dump(figures, sys.stdout, indent=1)
+        print()
+    elif figures.get("skipped"):
+        for k, why in figures["skipped"].items():
+            print(f"{k:<36} skipped: {why}")
+    return 0

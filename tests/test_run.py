@@ -1,0 +1,226 @@
+"""The run loop: files, determinism, resume, broken controllers, the Octave data file."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from nxtsim.errors import ControllerError
+from nxtsim.learning.octave_log import read_octave_log
+from nxtsim.learning.run import STEP_COLUMNS, RunOptions, run_task
+
+
+def run(tmp_path, name, **kw):
+    kw.setdefault("seed", 0)
+    return run_task(RunOptions(out=str(tmp_path / name), **kw), plots=kw.pop("plots", False))
+
+
+def test_bumper_demo_cli_writes_log_and_trajectory(tmp_path):
+    out = tmp_path / "demo"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nxtsim",
+            "run",
+            "bumper_demo",
+            "--arena",
+            "B",
+            "--steps",
+            "400",
+            "--seed",
+            "1",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    lines = (out / "steps.csv").read_text().splitlines()
+    assert lines[0] == (
+        "step,time_ms,enc_left,enc_right,sensor_S1,sensor_S2,sensor_S3,sensor_S4,"
+        "battery_mv,x_cm,y_cm,heading_deg"
+    )
+    assert len(lines) == 401
+    assert lines[-1].startswith("400,100000,")
+    png = (out / "trajectory.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    # the demo bumps into things and recovers
+    pressed = [line.split(",")[5:7] for line in lines[1:]]
+    assert any("1" in p for p in pressed)
+
+
+def test_same_seed_same_csv_other_seed_other_noise(tmp_path):
+    a = run(tmp_path, "a", controller="wander-2", steps=300, seed=3)
+    b = run(tmp_path, "b", controller="wander-2", steps=300, seed=3)
+    c = run(tmp_path, "c", controller="wander-2", steps=300, seed=4)
+    ta, tb, tc = ((r.out / "steps.csv").read_bytes() for r in (a, b, c))
+    assert ta == tb
+    assert ta != tc
+    assert (a.out / "summary.json").read_bytes() == (b.out / "summary.json").read_bytes()
+
+
+def test_bumper_demo_same_seed_byte_identical(tmp_path):
+    a = run(tmp_path, "a", controller="bumper_demo", arena="B", steps=200, seed=1)
+    b = run(tmp_path, "b", controller="bumper_demo", arena="B", steps=200, seed=1)
+    c = run(tmp_path, "c", controller="bumper_demo", arena="B", steps=200, seed=2)
+    assert (a.out / "steps.csv").read_bytes() == (b.out / "steps.csv").read_bytes()
+    assert (a.out / "steps.csv").read_bytes() != (c.out / "steps.csv").read_bytes()
+
+
+def test_summary_and_columns(tmp_path):
+    r = run(tmp_path, "w1", controller="wander-1", steps=400)
+    s = json.loads((r.out / "summary.json").read_text())
+    for key in (
+        "task",
+        "arena",
+        "seed",
+        "steps",
+        "arithmetic",
+        "policy",
+        "expected_policy_match",
+        "learned_at_step",
+        "overflow_events",
+        "q",
+        "v",
+        "exploration",
+        "frequentist_counts",
+    ):
+        assert key in s
+    assert s["task"] == "wander-1" and s["arena"] == "A" and s["steps"] == 400
+    assert set(s["policy"]) == {"s1", "s2", "s3", "s4"}
+    assert np.sum(s["frequentist_counts"]) == 400
+    header = (r.out / "steps.csv").read_text().splitlines()[0].split(",")
+    assert header == STEP_COLUMNS
+
+
+def test_octave_log_parses_back(tmp_path):
+    r = run(tmp_path, "w1", controller="wander-1", steps=300)
+    data = read_octave_log(r.out / "wander1.log")
+    s = r.summary
+    np.testing.assert_array_equal(data["Q_FP"], np.array(s["q_fp"]))
+    np.testing.assert_allclose(data["Q"], np.array(s["q"]), atol=1e-9)
+    np.testing.assert_allclose(data["V"], np.array(s["v"]), atol=1e-9)
+    assert [f"a{a}" for a in data["Policy"]] == list(s["policy"].values())
+    np.testing.assert_array_equal(data["frequentist_data"], np.array(s["frequentist_counts"]))
+    np.testing.assert_array_equal(data["exploration"], np.array(s["exploration"]))
+    assert data["GAMMA"] == 0.9 and data["FP"] == 10000
+
+
+def test_resume_equals_uninterrupted(tmp_path):
+    whole = run(tmp_path, "whole", controller="wander-1", steps=1500, checkpoint_every=250)
+
+    stop_at = 1000
+
+    def interrupt(info):
+        if info["step"] == stop_at:
+            raise KeyboardInterrupt
+
+    part = run_task(
+        RunOptions(
+            controller="wander-1",
+            steps=1500,
+            seed=0,
+            out=str(tmp_path / "part"),
+            checkpoint_every=250,
+        ),
+        plots=False,
+        on_step=interrupt,
+    )
+    assert part.status == "interrupted" and part.summary["steps"] == stop_at
+    assert len((tmp_path / "part" / "steps.csv").read_text().splitlines()) == stop_at + 1
+    ck = json.loads((tmp_path / "part" / "checkpoint.json").read_text())
+    assert ck["step"] == stop_at
+    resumed = run_task(resume=tmp_path / "part", plots=False)
+    assert resumed.status == "complete"
+    for name in ("steps.csv", "summary.json"):
+        assert (tmp_path / "part" / name).read_bytes() == (whole.out / name).read_bytes(), name
+
+
+def test_fixed_and_float_agree(tmp_path):
+    fixed = run(tmp_path, "fixed", controller="wander-1", steps=2000, arithmetic="fixed").summary
+    flt = run(tmp_path, "float", controller="wander-1", steps=2000, arithmetic="float").summary
+    assert fixed["policy"] == flt["policy"]
+    q1, q2 = np.array(fixed["q"]), np.array(flt["q"])
+    scale = np.abs(q2).max()
+    assert np.abs(q1 - q2).max() <= 0.01 * scale
+
+
+BROKEN = {
+    "out of range": ("return 7", "returned 7, outside the states 1..4"),
+    "wrong type": ("return 's1'", "returned 's1' (str)"),
+    "raises": (
+        "raise RuntimeError('sensor unplugged')",
+        "observe_state() raised RuntimeError: sensor unplugged",
+    ),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(BROKEN))
+def test_broken_controller_messages(tmp_path, kind):
+    body, expected = BROKEN[kind]
+    path = tmp_path / "broken.py"
+    path.write_text(
+        "from nxtsim.learning.controller import QLearningController\n\n"
+        "class Broken(QLearningController):\n"
+        "    N_STATES = 4\n    N_ACTIONS = 2\n"
+        "    def observe_state(self, brick):\n"
+        f"        {body}\n"
+        "    def execute_action(self, brick, a):\n        brick.wait(1)\n"
+        "    def obtain_reward(self, brick, s, a, sp):\n        return 0.0\n"
+    )
+    with pytest.raises(ControllerError) as info:
+        run_task(RunOptions(controller=str(path), steps=5, out=str(tmp_path / "r")), plots=False)
+    msg = str(info.value)
+    assert str(path) in msg and "observe_state" in msg and expected in msg, msg
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nxtsim",
+            "run",
+            str(path),
+            "--steps",
+            "5",
+            "--out",
+            str(tmp_path / "cli"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and expected in proc.stderr
+
+
+def test_default_run_prints_the_papers_table(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "nxtsim", "run", "--steps", "300", "--out", str(tmp_path / "d")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    assert "wander-1 in arena A" in out
+    for label in (
+        "s1 (no bumper pressed)",
+        "s4 (both bumpers pressed)",
+        "Expected action",
+        "Match",
+    ):
+        assert label in out
+    for f in ("steps.csv", "summary.json", "wander1.log", "learning.png", "trajectory.png"):
+        assert (tmp_path / "d" / f).exists(), f
+
+
+def test_exploit_runs_greedy_without_learning(tmp_path):
+    learned = run(tmp_path, "learn", controller="wander-1", steps=600)
+    ex = run(tmp_path, "ex", controller="wander-1", steps=100, exploit=str(learned.out))
+    assert ex.summary["policy"] == learned.summary["policy"]
+    assert ex.summary["q"] == learned.summary["q"]
+    rows = (ex.out / "steps.csv").read_text().splitlines()[1:]
+    assert all(r.split(",")[6] == "exploit" for r in rows)
