@@ -173,13 +173,8 @@ def test_collect_builds_a_model_from_random_steps(tmp_path, capsys):
     assert np.array_equal(again.counts, m.counts)
 
 
-@pytest.mark.xfail(
-    reason="simulator physics: in a 20000-step random walk (seed 0) turning right frees the left "
-    "bumper in 47 % of steps and turning left in 64 %, so value iteration gives s2 -> a2, "
-    "s3 -> a3 instead of Table 5; reported to the lead",
-    strict=False,
-)
 def test_collected_wander1_model_solves_to_table5(tmp_path):
+    """Issue 4: a model from 20,000 random steps of wander-1 in arena A solves to Table 5."""
     from nxtsim.analysis.collect import collect_model
 
     model, _ = collect_model("random_walk", arena="A", steps=20000, seed=0)
