@@ -200,6 +200,11 @@ class SerialBrick:
                 f"NXT (/dev/rfcomm0 after `sudo rfcomm bind 0 <NXT address>`, COM3 on Windows, "
                 f"/dev/tty.NXT-DevB on macOS) or tcp:HOST:PORT of `nxtsim serve --tcp PORT`"
             ) from None
+        sock = getattr(self._ser, "_socket", None)  # socket:// links: no Nagle delay on
+        if sock is not None:  # the small telegrams (40 ms stalls against delayed ACKs otherwise)
+            import socket
+
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
 
     def _lost(self, exc: BaseException | str) -> LinkError:
         self._broken = True
@@ -462,6 +467,8 @@ class SerialBrick:
         """End the step: sleep until ``ms / time_scale`` s after the previous step's deadline."""
         if isinstance(ms, bool) or not isinstance(ms, int) or ms < 0:
             raise PortError(f"wait needs a whole number of milliseconds >= 0, got {ms!r}")
+        if ms == 0:
+            return  # no time passes: not a step boundary
         step_s = ms / 1000.0 / self.time_scale
         self._budget_ms = step_s * 1000.0
         if self._step_io > step_s and ms > 0:
