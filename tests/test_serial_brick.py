@@ -159,7 +159,7 @@ def test_slow_link_warns_that_commands_exceed_the_step(served) -> None:
     [
         ("drop:9", "retries"),
         ("delay:9:150", "retries"),
-        ("split:2", None),
+        ("split:5", None),
         ("corrupt:6", "bad_replies"),
         ("i2c-pending:3", "i2c_retries"),
         ("i2c-busy:3", "i2c_retries"),
