@@ -74,6 +74,7 @@ def test_every_opcode_has_a_command_and_a_reply() -> None:
     assert set(lcp.COMMANDS) == set(lcp.REPLIES) == {int(o) for o in lcp.Opcode}
 
 
+@settings(deadline=None)  # no per-example deadline on a shared, loaded machine
 @given(commands, st.booleans())
 def test_command_round_trip(command: lcp.Command, reply: bool) -> None:
     telegram = lcp.encode_command(command, reply=reply)
@@ -84,6 +85,7 @@ def test_command_round_trip(command: lcp.Command, reply: bool) -> None:
     assert lcp.unframe(lcp.frame(telegram)) == telegram
 
 
+@settings(deadline=None)  # no per-example deadline on a shared, loaded machine
 @given(replies)
 def test_reply_round_trip(reply: lcp.Reply) -> None:
     telegram = lcp.encode_reply(reply)
@@ -91,6 +93,7 @@ def test_reply_round_trip(reply: lcp.Reply) -> None:
     assert lcp.decode_reply(telegram) == reply
 
 
+@settings(deadline=None)  # no per-example deadline on a shared, loaded machine
 @given(st.lists(commands, min_size=1, max_size=8), st.data())
 def test_frame_reader_reassembles_any_split(cmds: list[lcp.Command], data: st.DataObject) -> None:
     telegrams = [lcp.encode_command(c) for c in cmds]
@@ -111,7 +114,7 @@ def _only_protocol_errors(fn, data: bytes) -> None:
     # anything else propagates and fails the test
 
 
-@settings(max_examples=400)
+@settings(max_examples=400, deadline=None)
 @given(st.binary(max_size=80))
 def test_random_bytes_raise_only_protocol_error(data: bytes) -> None:
     _only_protocol_errors(lcp.decode_command, data)
@@ -120,7 +123,7 @@ def test_random_bytes_raise_only_protocol_error(data: bytes) -> None:
     _only_protocol_errors(lcp.FrameReader().feed, data)
 
 
-@settings(max_examples=300)
+@settings(max_examples=300, deadline=None)
 @given(st.binary(min_size=1, max_size=20).map(lambda b: bytes([0x00]) + b))
 def test_random_direct_commands_raise_only_protocol_error(data: bytes) -> None:
     # bias towards the real opcodes so that payload parsing is exercised
@@ -128,13 +131,14 @@ def test_random_direct_commands_raise_only_protocol_error(data: bytes) -> None:
     _only_protocol_errors(lcp.decode_command, data)
 
 
-@settings(max_examples=300)
+@settings(max_examples=300, deadline=None)
 @given(st.binary(min_size=2, max_size=24).map(lambda b: bytes([0x02]) + b))
 def test_random_replies_raise_only_protocol_error(data: bytes) -> None:
     data = data[:1] + bytes([list(lcp.REPLIES)[data[1] % len(lcp.REPLIES)]]) + data[2:]
     _only_protocol_errors(lcp.decode_reply, data)
 
 
+@settings(deadline=None)  # no per-example deadline on a shared, loaded machine
 @given(commands, st.data())
 def test_truncated_commands_are_rejected(command: lcp.Command, data: st.DataObject) -> None:
     telegram = lcp.encode_command(command)
@@ -145,6 +149,7 @@ def test_truncated_commands_are_rejected(command: lcp.Command, data: st.DataObje
         lcp.unframe(lcp.frame(telegram)[: cut + 2])
 
 
+@settings(deadline=None)  # no per-example deadline on a shared, loaded machine
 @given(replies.filter(lambda r: r.status == 0 and not isinstance(r, lcp.StatusReply)), st.data())
 def test_truncated_replies_are_rejected(reply: lcp.Reply, data: st.DataObject) -> None:
     telegram = lcp.encode_reply(reply)
