@@ -296,9 +296,16 @@ def run_vectorised(
             a = np.where(d >= 0, d, a)
         return a
 
+    cum_cols = [np.ascontiguousarray(cum_t[:, k]) for k in range(S - 1)]
+
     def next_state(sa):
+        # the number of the first S-1 cumulative entries <= u: the same as counting all S and
+        # clipping to S-1, column by column (faster than a reduction along a short axis)
         u = trans.next()[0]
-        return np.minimum((cum_t.take(sa, axis=0) <= u[:, None]).sum(axis=1), S - 1)
+        sp = np.zeros(N, dtype=np.int64)
+        for col in cum_cols:
+            sp += col.take(sa) <= u
+        return sp
 
     if start_state is None:
         cum0 = np.cumsum(model.state_distribution)
@@ -347,13 +354,15 @@ def run_vectorised(
             al = 1.0 / visits if per_visit else schedule.alpha(t, 1)
             new = (1.0 - al) * q_sa + al * (r + gamma * target)
         Q.put(idx, new)
-        row = Q.take(rb[:, None] + arange_a)  # (N, A)
-        best = row.max(axis=1)
+        best = Q.take(rb)
+        for k in range(1, A):
+            np.maximum(best, Q.take(rb + k), out=best)
         pidx = base_s + s
         V.put(pidx, best)
         cur = policy.take(pidx)
         moved = Q.take(rb + cur) != best
         if moved.any():
+            row = Q.take(rb[:, None] + arange_a)  # (N, A)
             newp = np.where(moved, np.argmax(row, axis=1), cur)
             policy.put(pidx, newp)
             if track:
