@@ -23,7 +23,8 @@ MODE_COAST = "coast"  # NXC Coast()/Float(): no power, the wheel runs down slowl
 class Motor:
     """An NXT servo motor driven open-loop (NXC ``OnFwd``/``OnRev``), with its encoder.
 
-    Wheel speed follows a first-order lag toward ``gain * k * (V_eff - V_deadband)`` where
+    Wheel speed follows a first-order lag, ``speed(t) = target + (s0 - target) exp(-t / tau)``
+    (integrated exactly by the world's motor tick, :meth:`nxtsim.world.World.advance`), toward ``gain * k * (V_eff - V_deadband)`` where
     ``V_eff = |power| / 100 * V_battery`` (DESIGN.md section 5: ~700 deg/s loaded at power 100 on a
     full battery). The encoder counts the wheel's rotation in whole degrees, whatever the body does:
     a wheel slipping against a wall keeps counting (paper 4.3.1).
@@ -74,21 +75,14 @@ class Motor:
         s = self.gain * self.noise_factor * self.k_dps_per_v * v_eff
         return s if self.power > 0 else -s
 
-    def advance(self, dt_ms: float, battery_v: float) -> float:
-        """Run the lag for ``dt_ms``; returns the mean wheel speed (deg/s) over the interval."""
+    def lag(self, battery_v: float) -> tuple[float, float]:
+        """(target speed deg/s, time constant ms) of the first-order lag under the command."""
         target = self.target_dps(battery_v)
         if self.mode == MODE_ON and target != 0.0:
-            tau = self.tau_on_ms
-        elif self.mode == MODE_COAST:
-            tau = self.tau_coast_ms
-        else:
-            tau = self.tau_brake_ms if self.mode == MODE_BRAKE else self.tau_on_ms
-        s0 = self.speed_dps
-        decay = math.exp(-dt_ms / tau)
-        self.speed_dps = target + (s0 - target) * decay
-        mean = target + (s0 - target) * tau / dt_ms * (1.0 - decay)
-        self.angle_deg += mean * dt_ms * 0.001
-        return mean
+            return target, self.tau_on_ms
+        if self.mode == MODE_COAST:
+            return target, self.tau_coast_ms
+        return target, self.tau_brake_ms if self.mode == MODE_BRAKE else self.tau_on_ms
 
     def rotation_count(self) -> int:
         """Whole degrees since the last reset (NXC ``MotorRotationCount``)."""

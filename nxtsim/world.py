@@ -197,38 +197,73 @@ class World:
         drive.angular_velocity = omega
 
     def advance(self, ms: float) -> None:
-        """Run the world for ``ms`` milliseconds of simulated time."""
+        """Run the world for ``ms`` milliseconds of simulated time.
+
+        The motor commands cannot change inside one call, so the battery voltage, the wheels'
+        target speeds and lags are worked out once per call; each motor tick then runs the exact
+        first-order lag (see :class:`~nxtsim.devices.Motor`), lays the drive body on the chassis,
+        and steps pymunk through the substeps it covers.
+        """
         if ms <= 0:
             return
         spec = self.spec
         tick_ms = spec.motor_tick_ms
         sub_ms = spec.substep_ms
         sub_s = self._substep_s
-        if _cp is not None:
-            c_space = self._c_space
-            c_step = _cp.cpSpaceStep
-
-            def step(dt: float) -> None:  # no post-step callbacks are ever registered here
-                c_step(c_space, dt)
-        else:  # pragma: no cover
-            step = self.space.step
         left, right, battery = self.left_motor, self.right_motor, self.battery
+        current = spec.brick_current_a + left.current_a(spec) + right.current_a(spec)
+        battery.load_a = current
+        volts = battery.voltage
+        tgt_l, tau_l = left.lag(volts)
+        tgt_r, tau_r = right.lag(volts)
+        sl, sr = left.speed_dps, right.speed_dps
+        ang_l, ang_r = left.angle_deg, right.angle_deg
         to_cm = self._deg_to_cm
-        end = self.time_ms + ms
-        idle = spec.brick_current_a
-        while self.time_ms < end - 1e-9:
-            into_tick = self.time_ms % tick_ms
-            dt = min(tick_ms - into_tick, end - self.time_ms)
-            volts = battery.voltage
-            vl = left.advance(dt, volts) * to_cm
-            vr = right.advance(dt, volts) * to_cm
-            battery.drain(idle + left.current_a(spec) + right.current_a(spec), dt)
-            self._sync_drive(vl, vr)
-            self.time_ms += dt
-            target = self.time_ms + 1e-9
-            while self._physics_ms + sub_ms <= target:
-                step(sub_s)
-                self._physics_ms += sub_ms
+        half_track_inv = 1.0 / spec.track_cm
+        exp, cos, sin = math.exp, math.cos, math.sin
+        fast = _cp is not None
+        if fast:
+            c_space, c_body, c_drive = self._c_space, self._c_body, self._c_drive
+            c_step = _cp.cpSpaceStep
+            get_pos, get_angle = _cp.cpBodyGetPosition, _cp.cpBodyGetAngle
+            set_pos, set_angle = _cp.cpBodySetPosition, _cp.cpBodySetAngle
+            set_vel, set_avel = _cp.cpBodySetVelocity, _cp.cpBodySetAngularVelocity
+        t = self.time_ms
+        physics_ms = self._physics_ms
+        end = t + ms
+        while t < end - 1e-9:
+            dt = min(tick_ms - t % tick_ms, end - t)
+            dl, dr = exp(-dt / tau_l), exp(-dt / tau_r)
+            mean_l = tgt_l + (sl - tgt_l) * tau_l / dt * (1.0 - dl)
+            mean_r = tgt_r + (sr - tgt_r) * tau_r / dt * (1.0 - dr)
+            sl = tgt_l + (sl - tgt_l) * dl
+            sr = tgt_r + (sr - tgt_r) * dr
+            ang_l += mean_l * dt * 0.001
+            ang_r += mean_r * dt * 0.001
+            v = 0.5 * (mean_l + mean_r) * to_cm
+            omega = (mean_r - mean_l) * to_cm * half_track_inv
+            if fast:
+                pos = get_pos(c_body)
+                angle = get_angle(c_body)
+                set_pos(c_drive, (pos.x, pos.y))
+                set_angle(c_drive, angle)
+                set_vel(c_drive, (v * cos(angle), v * sin(angle)))
+                set_avel(c_drive, omega)
+            else:  # pragma: no cover - a pymunk without the cffi layout
+                self._sync_drive(mean_l * to_cm, mean_r * to_cm)
+            t += dt
+            target = t + 1e-9
+            while physics_ms + sub_ms <= target:
+                if fast:
+                    c_step(c_space, sub_s)  # no post-step callbacks are ever registered here
+                else:  # pragma: no cover
+                    self.space.step(sub_s)
+                physics_ms += sub_ms
+        left.speed_dps, right.speed_dps = sl, sr
+        left.angle_deg, right.angle_deg = ang_l, ang_r
+        battery.used_mah += current * ms / 3600.0
+        self.time_ms = t
+        self._physics_ms = physics_ms
 
     # ------------------------------------------------------------------ sensors
     def bumpers(self) -> tuple[int, int]:
