@@ -138,7 +138,7 @@ def test_solve_command_json(tmp_path, capsys):
     assert out["policy"] == {"s1": ["a4"], "s2": ["a3"], "s3": ["a2"], "s4": ["a2", "a3"]}
     assert out["expected_policy_match"] is True
     assert main(["solve", str(p), "--markdown"]) == 0
-    assert "| s4 (both bumpers) |" in capsys.readouterr().out
+    assert "| s4 (both bumpers pressed) |" in capsys.readouterr().out
     assert main(["solve", str(tmp_path / "missing.npz")]) == 2
     assert "no such model file" in capsys.readouterr().err
 

@@ -141,13 +141,36 @@ def test_resume_equals_uninterrupted(tmp_path):
         assert (tmp_path / "part" / name).read_bytes() == (whole.out / name).read_bytes(), name
 
 
-def test_fixed_and_float_agree(tmp_path):
-    fixed = run(tmp_path, "fixed", controller="wander-1", steps=2000, arithmetic="fixed").summary
-    flt = run(tmp_path, "float", controller="wander-1", steps=2000, arithmetic="float").summary
-    assert fixed["policy"] == flt["policy"]
-    q1, q2 = np.array(fixed["q"]), np.array(flt["q"])
-    scale = np.abs(q2).max()
-    assert np.abs(q1 - q2).max() <= 0.01 * scale
+def test_fixed_and_float_agree_on_the_same_experience(tmp_path):
+    """The float learner fed the fixed-point run's own steps learns the same policy, Q within 1 %.
+
+    (In closed loop the two arithmetics can take different greedy actions at a near-tie, and the
+    robot's paths then part: see the README's precision figures.)
+    """
+    import csv
+
+    from nxtsim.learning.qlearning import Learner
+
+    fixed = run(tmp_path, "fixed", controller="wander-1", steps=2000, arithmetic="fixed")
+    flt = Learner(
+        4,
+        4,
+        alpha=0.02,
+        gamma=0.9,
+        arithmetic="float",
+        initial_policy=1,
+        rng=np.random.default_rng(0),
+    )
+    with open(fixed.out / "steps.csv", newline="") as f:
+        for row in csv.DictReader(f):
+            flt.update(
+                int(row["s"][1:]), int(row["a"][1:]), float(row["reward"]), int(row["sp"][1:])
+            )
+    q_fixed = np.array(fixed.summary["q"])
+    assert [f"a{a}" for a in flt.policy] == list(fixed.summary["policy"].values())
+    assert np.abs(q_fixed - flt.q).max() <= 0.01 * np.abs(flt.q).max()
+    # truncating division only ever loses: the fixed-point Q sits at or below the float one
+    assert (q_fixed <= flt.q + 1e-4).all()
 
 
 BROKEN = {

@@ -1,9 +1,9 @@
 """The paper's tasks as the off-line study needs them: sizes, labels, expected policies.
 
-One table, in one place, so that ``--task wander-1`` works in ``nxtsim model``, ``solve`` and
-``sweep`` without importing the simulator. The controllers in ``controllers/`` declare the same
-facts as class constants (``N_STATES``, ``N_ACTIONS``, ``EXPECTED_POLICY``); this table follows
-them: wander-1 (Table 1, Table 5), wander-2 (section 5.2.3, Table 6), wander-3 (section 5.2.4).
+So that ``--task wander-1`` works in ``nxtsim model``, ``solve`` and ``sweep``: the facts come
+from the controllers' class constants (``N_STATES``, ``N_ACTIONS``, ``EXPECTED_POLICY``, the
+names) in ``controllers/`` — wander-1 (Table 1, Table 5), wander-2 (section 5.2.3, Table 6),
+wander-3 (section 5.2.4) — loading the controller files only, not the simulator.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import ModelError
-from ..learning.policy import ExpectedPolicy, make_expected
+from ..learning.policy import ExpectedPolicy
 
 __all__ = ["TaskInfo", "TASKS", "task_info"]
 
@@ -28,37 +28,22 @@ class TaskInfo:
     action_names: tuple[str, ...]
 
 
-_WANDER_ACTIONS = ("stop", "left-turn", "right-turn", "move forward")
-_BUMPERS = ("no contact", "left contact", "right contact", "both contacts")
-_SONAR = ("sonar very near", "sonar near", "sonar medium", "sonar far")
-_WHEEL = ("back", "stop", "fwd")
+def _from_controller(name: str) -> TaskInfo:
+    from ..learning.controller import load_controller
 
-TASKS: dict[str, TaskInfo] = {
-    "wander-1": TaskInfo(
-        "wander-1",
-        4,
-        4,
-        make_expected(4, 3, 2, {2, 3}),  # Table 5
-        ("no bumper pressed", "left bumper pressed", "right bumper pressed", "both bumpers"),
-        _WANDER_ACTIONS,
-    ),
-    "wander-2": TaskInfo(
-        "wander-2",
-        5,
-        4,
-        make_expected({2, 3}, 3, 2, {2, 3}, 4),  # Table 6
-        ("near obstacle", "left contact", "right contact", "front contact", "far obstacle"),
-        _WANDER_ACTIONS,
-    ),
-    "wander-3": TaskInfo(
-        "wander-3",
-        16,
-        9,
-        None,  # "No single policy was learned for this task" (5.2.4)
-        tuple(f"{d}, {b}" for d in _SONAR for b in _BUMPERS),
-        tuple(f"left {lw}, right {rw}" for lw in _WHEEL for rw in _WHEEL),
-    ),
-}
+    cls = load_controller(name)
+    return TaskInfo(
+        cls.NAME,
+        cls.N_STATES,
+        cls.N_ACTIONS,
+        cls.EXPECTED_POLICY,
+        tuple(cls.STATE_NAMES),
+        tuple(cls.ACTION_NAMES),
+    )
+
+
+#: the paper's tasks, read from the controllers' class constants (one source of truth)
+TASKS: dict[str, TaskInfo] = {n: _from_controller(n) for n in ("wander-1", "wander-2", "wander-3")}
 
 
 def task_info(name: str) -> TaskInfo:

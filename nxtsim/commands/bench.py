@@ -38,7 +38,7 @@ FIGURES = {
     ),
     "physics_parallel_speedup_2_procs": ("physics_bench", "parallel_speedup", {}, 1.7, "x"),
     "model_q_updates_per_s": ("model_bench", "bench_model_q_updates", {}, 1e7, "Q-updates/s"),
-    "physics_sweep_speedup_2_workers": ("sweep_bench", "bench_physics_sweep_speedup", {}, 1.7, "x"),
+    "physics_sweep_speedup_2_workers": ("model_bench", "bench_physics_sweep_speedup", {}, 1.7, "x"),
     "viewer_steps_per_s": ("viewer_bench", "bench_viewer", {}, None, "learning steps/s"),
     "serial_wander2_step_ms": ("serial_bench", "bench_wander2_step", {}, 250, "ms per step"),
 }
