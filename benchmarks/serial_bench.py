@@ -167,3 +167,23 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def bench_wander2_step(steps: int = 20) -> dict[str, Any]:
+    """``nxtsim bench`` figures: a wander-2 step over a 30 ms-per-direction link (read-ahead on)."""
+    budget = step_budget(steps=steps)
+    p = budget["pipelined"]
+
+    def mean(v: Any) -> Any:
+        return v["mean"] if isinstance(v, dict) else v
+
+    return {
+        "serial_wander2_commands_per_step": mean(p["commands_per_step"]),
+        "serial_wander2_replies_per_step": mean(p["replies_per_step"]),
+        "serial_wander2_round_trips_per_step": mean(p["round_trips_per_step"]),
+        "serial_wander2_link_ms_mean": p["io_ms_per_step"]["mean"],
+        "serial_wander2_link_ms_p95": p["io_ms_per_step"]["p95"],
+        "serial_step_budget_ms": budget["step_time_ms"],
+        "serial_wander2_fits": p["fits"],
+        "serial_wander2_link_ms_p95_one_by_one": budget["one_by_one"]["io_ms_per_step"]["p95"],
+    }

@@ -40,7 +40,13 @@ FIGURES = {
     "model_q_updates_per_s": ("model_bench", "bench_model_q_updates", {}, 1e7, "Q-updates/s"),
     "physics_sweep_speedup_2_workers": ("model_bench", "bench_physics_sweep_speedup", {}, 1.7, "x"),
     "viewer_steps_per_s": ("viewer_bench", "bench_viewer", {}, None, "learning steps/s"),
-    "serial_wander2_step_ms": ("serial_bench", "bench_wander2_step", {}, 250, "ms per step"),
+    "serial_wander2_link_ms_p95": (
+        "serial_bench",
+        "bench_wander2_step",
+        {},
+        250,
+        "ms of link I/O per step",
+    ),
 }
 REALTIME = (
     "physics_steps_per_s",
@@ -98,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
                     if target is None
                     else (
                         "  ok"
-                        if (value >= target if key != "serial_wander2_step_ms" else value <= target)
+                        if (value <= target if key.startswith("serial") else value >= target)
                         else "  below target"
                     )
                 )

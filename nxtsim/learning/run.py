@@ -361,6 +361,7 @@ class _Runner:
             raise RunError(f"--algorithm must be q or sarsa, got {opts.algorithm!r}")
         self.sim = sim
         self.real = False
+        self._own_brick = False
         if brick is None and sim is None:
             if opts.brick == "sim":
                 from ..simulation import Simulation
@@ -372,10 +373,13 @@ class _Runner:
                     self.sim.place_robot(*opts.start)
                 brick = self.sim.brick
             else:
+                from ..robot import RobotSpec
                 from ..serial_brick import connect
 
-                brick = connect(opts.brick, time_scale=opts.time_scale)
+                spec = RobotSpec.from_dict(opts.robot) if opts.robot else None
+                brick = connect(opts.brick, time_scale=opts.time_scale, robot=spec)
                 self.real = True
+                self._own_brick = True
         elif brick is None:
             brick = sim.brick
         else:
@@ -546,11 +550,15 @@ class _Runner:
                 self.raw_brick.coast(OUT_BC)  # leave the motors unpowered
             except Exception:  # noqa: BLE001 - a lost link cannot stop its motors
                 pass
+            if self._own_brick:
+                self.raw_brick.close()  # brakes the motors and releases the port
         wall = time.perf_counter() - t0
         steps_done = step
         if self.learning:
             self._checkpoint(steps_done, learner, status)
         summary = self._summary(learner, steps_done, status)
+        if self.real and hasattr(self.raw_brick, "stats"):
+            summary["link"] = self.raw_brick.stats()  # per-step commands and latency
         sps = (steps_done - start_step + 1) / wall if wall > 0 else 0.0
         if self.write_files:
             (self.out / "summary.json").write_text(
