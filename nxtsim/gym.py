@@ -1,0 +1,123 @@
+"""Gymnasium environments for the paper's tasks: ``nxtsim/Wander1-v0``, ``Wander2-v0``, ``Wander3-v0``.
+
+Each environment is a task of ``controllers/`` on a fresh :class:`~nxtsim.simulation.Simulation`:
+an action runs the task's ``execute_action`` for ``STEP_TIME`` ms of simulated time; the
+observation is ``observe_state`` and the reward ``obtain_reward`` (paper 4.3.1, Table 2). Gymnasium
+numbers from 0, the paper from 1: observation ``k`` is state ``s{k+1}``, action ``k`` is ``a{k+1}``.
+Episodes are truncated after the task's ``N_STEPS``. Needs the optional extra ``nxtsim[gym]``::
+
+    import gymnasium as gym
+    import nxtsim.gym  # registers the environments
+    env = gym.make("nxtsim/Wander1-v0", arena="A")
+    obs, info = env.reset(seed=0)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+try:
+    import gymnasium as gym
+    from gymnasium import spaces
+except ImportError as exc:  # pragma: no cover - depends on the extra
+    from .errors import NxtsimError
+
+    raise NxtsimError(
+        "the Gymnasium environments need gymnasium: pip install 'nxtsim[gym]'"
+    ) from exc
+
+from .learning.controller import QLearningController, load_controller
+
+__all__ = ["NxtTaskEnv", "ENV_IDS"]
+
+ENV_IDS = {
+    "nxtsim/Wander1-v0": "wander-1",
+    "nxtsim/Wander2-v0": "wander-2",
+    "nxtsim/Wander3-v0": "wander-3",
+}
+
+
+class NxtTaskEnv(gym.Env):
+    """A Q-learning task of nxtsim as a Gymnasium environment (Discrete observations and actions).
+
+    Parameters: ``task`` (a controller name or path), ``arena`` (``A``, ``B``, ``C`` or a file),
+    ``max_steps`` (default the task's ``N_STEPS``), ``robot`` (RobotSpec overrides), and
+    ``render_mode`` ``"rgb_array"`` (a frame from nxtsim's viewer, pygame imported only then).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(
+        self,
+        task: str = "wander-1",
+        arena: str = "A",
+        max_steps: int | None = None,
+        robot: dict[str, Any] | None = None,
+        render_mode: str | None = None,
+    ):
+        cls = load_controller(task)
+        if not issubclass(cls, QLearningController):
+            raise ValueError(f"{task!r} is not a Q-learning task (it has no states and actions)")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
+            )
+        self.task_cls = cls
+        self.arena = arena
+        self.robot = robot
+        self.max_steps = max_steps or cls.N_STEPS
+        self.render_mode = render_mode
+        self.observation_space = spaces.Discrete(cls.N_STATES)
+        self.action_space = spaces.Discrete(cls.N_ACTIONS)
+        self.sim = None
+        self._renderer = None
+
+    def _observe(self) -> int:
+        s = self.controller.observe_state(self.sim.brick)
+        if not 1 <= s <= self.task_cls.N_STATES:
+            raise ValueError(f"{self.task_cls.SOURCE}: observe_state returned {s!r}")
+        return int(s)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        from .simulation import Simulation
+
+        sim_seed = int(self.np_random.integers(0, 2**31 - 1)) if seed is None else int(seed)
+        self.sim = Simulation(arena=self.arena, seed=sim_seed, robot=self.robot)
+        self.controller = self.task_cls()
+        self.controller.setup(self.sim.brick)
+        self.steps = 0
+        self.s = self._observe()
+        return self.s - 1, {"state": f"s{self.s}", "pose": self.sim.robot_pose()}
+
+    def step(self, action):
+        if self.sim is None:
+            raise RuntimeError("call reset() before step()")
+        if not self.action_space.contains(action):
+            raise ValueError(f"action {action!r} is outside {self.action_space}")
+        a = int(action) + 1
+        brick = self.sim.brick
+        self.controller.execute_action(brick, a)
+        brick.wait(self.task_cls.STEP_TIME)
+        sp = self._observe()
+        reward = float(self.controller.obtain_reward(brick, self.s, a, sp))
+        self.s = sp
+        self.steps += 1
+        truncated = self.steps >= self.max_steps
+        info = {"state": f"s{sp}", "action": f"a{a}", "pose": self.sim.robot_pose()}
+        return sp - 1, reward, False, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self.sim is None:
+            return None
+        from .viewer import render_frame
+
+        return render_frame(self.sim)
+
+    def close(self):
+        self.sim = None
+
+
+for _env_id, _task in ENV_IDS.items():
+    if _env_id not in gym.registry:
+        gym.register(id=_env_id, entry_point="nxtsim.gym:NxtTaskEnv", kwargs={"task": _task})
