@@ -1,0 +1,38 @@
+"""``nxtsim edit``: the classroom arena editor (draw, move, rotate, resize, undo, validate, save)."""
+
+from __future__ import annotations
+
+import argparse
+
+NAME = "edit"
+HELP = "edit an arena (A, B, C, a .toml file) or a new one; saves TOML the loader accepts"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "arena",
+        nargs="?",
+        help="a built-in name (saved as a copy NAME.toml here) or an arena .toml file (default A)",
+    )
+    p.add_argument(
+        "--new",
+        nargs=2,
+        type=float,
+        metavar=("WIDTH", "HEIGHT"),
+        help="start from an empty WIDTH x HEIGHT cm enclosure",
+    )
+    p.add_argument("--out", help="where ctrl+s saves (default: the file opened)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from nxtsim.editor import edit_arena
+    from nxtsim.errors import ArenaError
+
+    if args.new is not None and args.arena is not None:
+        raise ArenaError("give either an ARENA to edit or --new WIDTH HEIGHT, not both")
+    editor = edit_arena(args.arena, new=tuple(args.new) if args.new else None, out=args.out)
+    if editor.dirty:
+        print(f"not saved: the changes since the last save were left ({editor.path})")
+    elif editor.path is not None and editor.path.exists():
+        print(f"arena: {editor.path}")
+    return 0
