@@ -106,6 +106,9 @@ def from_fixed(q: int, fp: int = FP_DEFAULT) -> float:
     return q / fp
 
 
+_RANGES = {b: (-(1 << (b - 1)), (1 << (b - 1)) - 1) for b in range(2, 65)}
+
+
 def q_update_fixed_terms(
     q: int, r: int, v_sp: int, alpha: int, gamma: int, fp: int = FP_DEFAULT, bits: int = LONG_BITS
 ) -> tuple[int, list[OverflowEvent], dict[str, int]]:
@@ -156,6 +159,31 @@ def q_update_fixed(
     >>> q_update_fixed(0, 10000, 0, 200, 9000)   # Q=0, R=1, V=0, alpha=0.02, gamma=0.9
     (200, [])
     """
+    lo, hi = _RANGES.get(bits) or int_range(bits)
+    # fast path: every operand and intermediate inside the range, so no wrap can happen and the
+    # result equals the step-by-step evaluation below; otherwise take that evaluation
+    one_minus = fp - alpha
+    t1 = one_minus * q
+    g = gamma * v_sp
+    if (
+        lo <= q <= hi
+        and lo <= r <= hi
+        and lo <= v_sp <= hi
+        and lo <= alpha <= hi
+        and lo <= gamma <= hi
+        and lo <= one_minus <= hi
+        and lo <= t1 <= hi
+        and lo <= g <= hi
+        and fp > 0
+    ):
+        t1 = t1 // fp if t1 >= 0 else -(-t1 // fp)
+        t2 = r + (g // fp if g >= 0 else -(-g // fp))
+        if lo <= t2 <= hi:
+            p = alpha * t2
+            if lo <= p <= hi:
+                total = t1 + (p // fp if p >= 0 else -(-p // fp))
+                if lo <= total <= hi:
+                    return total, []
     new_q, overflows, _ = q_update_fixed_terms(q, r, v_sp, alpha, gamma, fp, bits)
     return new_q, overflows
 

@@ -288,6 +288,7 @@ class Learner:
         self.frequentist_counts = np.zeros((S, A, S), dtype=np.int64)
         self.step = 0
         self.overflow_events: list[dict] = []
+        self._r_fixed: dict[float, int] = {}
 
     # ----------------------------------------------------------------- views
     @property
@@ -317,6 +318,11 @@ class Learner:
     def policy(self) -> np.ndarray:
         """The greedy policy, one 1-based action per state."""
         return self._policy + 1
+
+    def _row(self, i: int) -> list[float]:
+        """Q(s_i, :) in reward units, as a list."""
+        row = self._q[i].tolist()
+        return [x / self.fp for x in row] if self.fixed else row
 
     def _check(self, what: str, value, n: int) -> int:
         if (
@@ -352,14 +358,17 @@ class Learner:
         self.exploration_counts[i, j] += 1
         self.frequentist_counts[i, j, k] += 1
         visits = int(self.exploration_counts[i, j])
-        q_before = self.q[i].tolist()
+        q_before = self._row(i)
         target = self._q[k, jn] if self.algorithm == "sarsa" else self._v[k]
         events: list[dict] = []
         if self.fixed:
             alpha_fp = self.alpha_schedule.alpha_fixed(self.step, visits, self.fp)
+            r_fp = self._r_fixed.get(r)
+            if r_fp is None:  # the rewards of a task are few: convert each once
+                r_fp = self._r_fixed[r] = to_fixed(r, self.fp)
             new, ov = q_update_fixed(
                 int(self._q[i, j]),
-                to_fixed(r, self.fp),
+                r_fp,
                 int(target),
                 alpha_fp,
                 self.gamma_fp,
@@ -387,7 +396,7 @@ class Learner:
             sp=k + 1,
             a_next=a_next,
             q_before=q_before,
-            q_after=self.q[i].tolist(),
+            q_after=self._row(i),
             alpha=alpha_used,
             overflows=events,
         )
