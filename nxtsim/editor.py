@@ -798,7 +798,13 @@ def edit_arena(
         )
         # a built-in is never overwritten: it is saved as a copy in the current folder
         path = Path(out) if out else Path(f"{the_arena.name}.toml") if is_builtin else Path(ref)
-    surface = open_window(size, f"nxtsim edit: {path}")
+    surface = open_window(
+        size,
+        f"nxtsim edit: {path}",
+        advice="no display to open the editor on: edit the arena's TOML file in a text editor "
+        "(the format is in the docstring of nxtsim.arena and in arenas/*.toml), or start an X "
+        "server (e.g. xvfb-run nxtsim edit ...)",
+    )
     try:
         editor = Editor(the_arena, surface, path=path)
         editor.run()

@@ -393,6 +393,7 @@ class PanelInfo:
     time_ms: float = 0.0
     s: int | None = None
     a: int | None = None
+    sp: int | None = None  # the state the step ended in
     r: float | None = None
     alpha: float | None = None
     strategy: str | None = None
@@ -412,7 +413,7 @@ class PanelLayout:
     def __init__(self, rect: pygame.Rect, n_states: int, n_actions: int):
         self.rect = pygame.Rect(rect)
         self.n_states, self.n_actions = n_states, n_actions
-        self.q_top = self.rect.y + 268
+        self.q_top = self.rect.y + 288
         self.label_w = 34
         exp_w = 64
         avail_w = self.rect.w - 24 - self.label_w - exp_w
@@ -469,6 +470,9 @@ def draw_panel(surf: pygame.Surface, rect: pygame.Rect, info: PanelInfo) -> Pane
     if info.a is not None:
         name = info.action_names[info.a - 1] if info.action_names else ""
         rows.append(("a", f"{action_label(info.a)}  {name}", None))
+    if info.sp is not None:
+        name = info.state_names[info.sp - 1] if info.state_names else ""
+        rows.append(("s'", f"{state_label(info.sp)}  {name}", None))
     if info.r is not None:
         color = COLORS["ok"] if info.r > 0 else COLORS["bad"] if info.r < 0 else None
         rows.append(("reward", f"{info.r:g}", color))
@@ -488,7 +492,7 @@ def draw_panel(surf: pygame.Surface, rect: pygame.Rect, info: PanelInfo) -> Pane
         layout = _draw_q(surf, rect, info)
         y = layout.q_bottom + 10
     else:
-        y = rect.y + 268
+        y = rect.y + 288
     _draw_rewards(
         surf,
         pygame.Rect(rect.x + 12, max(y, rect.bottom - 190), rect.w - 24, 110),
@@ -592,19 +596,25 @@ def _no_events() -> list:
 
 
 # ---------------------------------------------------------------------------- windows
-def open_window(size: tuple[int, int] = WINDOW_SIZE, title: str = "nxtsim") -> pygame.Surface:
-    """Open the pygame window; without a display raise DisplayError saying what to do instead."""
+def open_window(
+    size: tuple[int, int] = WINDOW_SIZE, title: str = "nxtsim", advice: str | None = None
+) -> pygame.Surface:
+    """Open the pygame window; without a display raise DisplayError saying what to do instead.
+
+    ``advice`` replaces the default suggestion (run headless, or record without a window).
+    """
+    message = advice or _NO_DISPLAY
     if (
         os.name == "posix"
         and not any(os.environ.get(v) for v in ("DISPLAY", "WAYLAND_DISPLAY", "SDL_VIDEODRIVER"))
         and not _is_macos()
     ):
-        raise DisplayError(_NO_DISPLAY)
+        raise DisplayError(message)
     try:
         pygame.display.init()
         surface = pygame.display.set_mode(size)
     except pygame.error as exc:
-        raise DisplayError(f"{_NO_DISPLAY} (SDL says: {exc})") from None
+        raise DisplayError(f"{message} (SDL says: {exc})") from None
     pygame.display.set_caption(title)
     pygame.font.init()
     return surface
@@ -948,6 +958,7 @@ class LiveViewer:
             time_ms=sim.time_ms,
             s=info.get("s"),
             a=info.get("a"),
+            sp=info.get("sp"),
             r=info.get("r"),
             alpha=info.get("alpha"),
             strategy=info.get("strategy"),
@@ -1060,6 +1071,8 @@ def view_run(
     recorder = Recorder(record) if record else None
     if window is None:
         window = not (recorder is not None and not _display_available())
+    if not window:
+        speed = math.inf  # nobody is watching: no pacing
     pygame.font.init()
     surface = open_window(size, f"nxtsim view: {cls.NAME}") if window else pygame.Surface(size)
     n_steps = opts.steps if opts.steps is not None else cls.N_STEPS
@@ -1403,6 +1416,7 @@ class ReplayViewer:
             time_ms=row["time_ms"],
             s=row["s_i"],
             a=row["a_i"],
+            sp=row["sp_i"],
             r=row["r"],
             alpha=row["alpha_v"],
             strategy=row.get("strategy") or None,
@@ -1412,7 +1426,7 @@ class ReplayViewer:
             state_names=getattr(cls, "STATE_NAMES", ()) if cls is not None else (),
             action_names=getattr(cls, "ACTION_NAMES", ()) if cls is not None else (),
             reward_blocks=self._blocks[: (i + 1) // 100],
-            sensors=f"bumper L {st.left} R {st.right}   sonar {st.sonar_cm if st.sonar_cm is not None else '-'} cm",
+            sensors=f"bumper L {st.left} R {st.right}   sonar {f'{st.sonar_cm} cm' if st.sonar_cm is not None else '-'}",
             status=status,
         )
 
