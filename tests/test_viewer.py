@@ -388,3 +388,22 @@ def test_replay_controls_scrub_and_play(tmp_path):
     assert rv.index == 49 and not rv.playing
     rv.handle_event(_key(pygame.K_q, "q"))
     assert rv.quit
+
+
+def test_window_path_under_the_dummy_driver():
+    """A real display surface (dummy driver): frames are flipped; hold() ends on esc."""
+    surface = open_window(SIZE, "test")
+    try:
+        opts = RunOptions(controller="wander-1", arena="A", steps=20, seed=0)
+        sim = build_simulation(opts)
+        viewer = LiveViewer(
+            sim, load_controller("wander-1"), surface, speed=math.inf, window=True, max_fps=1e9
+        )
+        run_task(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
+        assert viewer.frames >= 20
+        viewer.events = Script([_key(pygame.K_t)], [_key(pygame.K_ESCAPE)])
+        viewer.sleep = lambda s: None
+        viewer.hold()
+        assert not viewer.show_trail
+    finally:
+        pygame.display.quit()
