@@ -44,13 +44,9 @@ def plot_learning(steps_csv: str | Path, out: str | Path, summary: dict | None =
     k = max(1, n // block)
     sums = [rewards[i * block : (i + 1) * block].sum() for i in range(k)]
     fig, ax = plt.subplots(figsize=(8, 4), dpi=100)
-    ax.step(
-        [(i + 1) * block for i in range(k)],
-        sums,
-        where="post",
-        color="tab:blue",
-        label="reward per 100 steps",
-    )
+    edges = [i * block for i in range(k)] + [min(n, k * block)]
+    ax.step(edges, sums + sums[-1:], where="post", color="tab:blue", label="reward per 100 steps")
+    ax.set_xlim(0, max(n, 1))
     summary = summary or {}
     for i, (step, _) in enumerate(summary.get("policy_changes", [])):
         ax.axvline(
@@ -96,7 +92,11 @@ def plot_trajectory(steps_csv: str | Path, arena, out: str | Path) -> Path:
     fig, ax = plt.subplots(figsize=(6, 6 * arena.size[1] / max(arena.size[0], 1)), dpi=100)
     draw_arena(ax, arena)
     if len(xy):
-        ax.scatter(xy[:, 0], xy[:, 1], c=np.arange(len(xy)), cmap="viridis", s=3)
+        ax.plot(xy[:, 0], xy[:, 1], color="0.75", lw=0.5, zorder=1)
+        points = ax.scatter(
+            xy[:, 0], xy[:, 1], c=np.arange(1, len(xy) + 1), cmap="viridis", s=3, zorder=2
+        )
+        fig.colorbar(points, ax=ax, label="step", shrink=0.8)
         ax.plot(xy[0, 0], xy[0, 1], "o", color="tab:red", label="start")
         ax.legend(loc="upper right", fontsize=8)
     ax.set_title(f"arena {arena.name}: path of {len(xy)} steps")
