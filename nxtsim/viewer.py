@@ -234,7 +234,10 @@ def draw_arena(
     cut.set_colorkey(key)
     floor.blit(cut, (0, 0))
     surf.blit(floor, rect.topleft)
-    pygame.draw.polygon(surf, COLORS["enclosure"], [tf.to_screen(p) for p in arena.enclosure], 3)
+    outline = [tf.to_screen(p) for p in arena.enclosure]
+    pygame.draw.polygon(surf, COLORS["enclosure"], outline, 3)
+    for q in outline:  # fill the joins pygame leaves open at the corners
+        pygame.draw.circle(surf, COLORS["enclosure"], q, 2)
     for w in arena.walls:
         pygame.draw.polygon(surf, COLORS["wall"], [tf.to_screen(p) for p in w.polygon()])
     for o in arena.obstacles:
