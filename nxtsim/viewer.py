@@ -41,6 +41,7 @@ from .errors import DisplayError, NxtsimError, RunError
 from .robot import RobotSpec
 
 __all__ = [
+    "render_frame",
     "Transform",
     "RobotState",
     "PanelInfo",
@@ -177,6 +178,19 @@ class RobotState:
 
 
 # ---------------------------------------------------------------------------- drawing
+def render_frame(sim, size: tuple[int, int] = (480, 480)) -> np.ndarray:
+    """The arena and robot of ``sim`` now, off-screen, as an RGB array (H x W x 3, uint8).
+
+    What Gymnasium's ``render_mode="rgb_array"`` returns (:mod:`nxtsim.gym`); needs no display.
+    """
+    surf = pygame.Surface(size)
+    surf.fill(COLORS["floor"])
+    tf = Transform(sim.arena.bounds, surf.get_rect())
+    draw_arena(surf, sim.arena, tf)
+    draw_robot(surf, tf, sim.spec, RobotState.from_sim(sim), sim.world.bumper_points)
+    return np.transpose(pygame.surfarray.array3d(surf), (1, 0, 2)).copy()
+
+
 def _font(size: int) -> pygame.font.Font:
     if not pygame.font.get_init():
         pygame.font.init()

@@ -41,3 +41,14 @@ def test_forward_in_the_open_earns_the_forward_reward():
     assert obs == 0  # s1: no bumper pressed
     obs, r, *_ = env.step(3)  # a4: forward
     assert r == 1.0
+
+
+def test_rgb_array_render_shows_the_robot():
+    env = gym.make("nxtsim/Wander1-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (480, 480, 3) and frame.dtype == np.uint8
+    # the robot (drawn in colours the empty floor does not have) sits in the middle of arena A
+    floor = frame[5, 5]
+    centre = frame[200:280, 200:280].reshape(-1, 3)
+    assert (np.abs(centre.astype(int) - floor.astype(int)).sum(axis=1) > 60).mean() > 0.05

@@ -39,7 +39,13 @@ FIGURES = {
     "physics_parallel_speedup_2_procs": ("physics_bench", "parallel_speedup", {}, 1.7, "x"),
     "model_q_updates_per_s": ("model_bench", "bench_model_q_updates", {}, 1e7, "Q-updates/s"),
     "physics_sweep_speedup_2_workers": ("model_bench", "bench_physics_sweep_speedup", {}, 1.7, "x"),
-    "viewer_steps_per_s": ("viewer_bench", "bench_viewer", {}, None, "learning steps/s"),
+    "viewer_over_headless": (
+        "viewer_bench",
+        "bench_viewer",
+        {},
+        0.5,
+        "x the headless learning rate",
+    ),
     "serial_wander2_link_ms_p95": (
         "serial_bench",
         "bench_wander2_step",

@@ -44,6 +44,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--battery", type=float, dest="battery_v", help="battery voltage to start with (V)"
     )
     p.add_argument(
+        "--robot",
+        metavar="FILE",
+        help="a robot TOML file overriding RobotSpec fields (geometry, motors, wiring)",
+    )
+    p.add_argument(
         "--brick",
         default="sim",
         help="sim (default), serial:/dev/rfcomm0, serial:COM3 or tcp:HOST:PORT",
@@ -100,6 +105,22 @@ def _debugger():
     return show
 
 
+def _robot_overrides(path: str | None) -> dict:
+    """The fields of a robot file that differ from the default robot (validated)."""
+    if not path:
+        return {}
+    import dataclasses
+
+    from nxtsim.robot import RobotSpec
+
+    spec, default = RobotSpec.load(path), RobotSpec()
+    return {
+        f.name: getattr(spec, f.name)
+        for f in dataclasses.fields(spec)
+        if getattr(spec, f.name) != getattr(default, f.name)
+    }
+
+
 def run(args: argparse.Namespace) -> int:
     from nxtsim.errors import RunError
     from nxtsim.learning.controller import QLearningController, load_controller
@@ -113,6 +134,7 @@ def run(args: argparse.Namespace) -> int:
         if args.steps is not None and args.steps < 1:
             raise RunError(f"--steps must be at least 1, got {args.steps}")
         opts = RunOptions(
+            robot=_robot_overrides(args.robot),
             controller=args.controller,
             arena=args.arena,
             steps=args.steps,

@@ -98,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
         checkpoint_every=args.checkpoint_every,
         exploit=args.exploit,
         battery_v=args.battery_v,
+        robot=run_command._robot_overrides(args.robot),
     )
     result, viewer = view_run(
         opts,

@@ -531,7 +531,7 @@ class _Runner:
             status = "interrupted"
             step = self.done
             message = (
-                f"stopped at step {step} ({'SIGTERM' if isinstance(exc, _Stop) else 'Ctrl-C'}); "
+                f"stopped at step {step} ({exc if isinstance(exc, _Stop) else 'Ctrl-C'}); "
                 f"continue with: nxtsim run --resume {self.out}"
             )
         except LinkError as exc:
