@@ -49,10 +49,18 @@ class SimBrick:
         self._spec = spec
         self._world = world
         self._noise_rng = child_rng(sim.seed, "motor-noise")
-        self.commands = 0  # Brick calls so far, for statistics
+        # the ports whose motors are all attached, resolved once (the hot path of every command)
+        self._attached = {
+            code: [self._motors[p] for p in singles]
+            for code, singles in OUTPUT_PORTS.items()
+            if all(p in self._motors for p in singles)
+        }
 
     # --------------------------------------------------------------- motors
     def _motors_of(self, port: int) -> list[Motor]:
+        motors = self._attached.get(port) if isinstance(port, int) else None
+        if motors is not None:
+            return motors
         try:
             singles = OUTPUT_PORTS[port]
         except (KeyError, TypeError):
@@ -72,8 +80,8 @@ class SimBrick:
 
     def _power(self, port: int, power: int, sign: int) -> None:
         if (
-            isinstance(power, bool)
-            or not isinstance(power, (int, np.integer))
+            not isinstance(power, (int, np.integer))
+            or isinstance(power, bool)
             or not -100 <= power <= 100
         ):
             raise PortError(

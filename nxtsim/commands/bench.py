@@ -14,24 +14,24 @@ STEP_MS = 250  # ms of simulated time per control step
 
 #: key -> (module in nxtsim.benchmarks, function, keyword arguments, target, unit)
 FIGURES = {
-    "physics_steps_per_s": ("physics_bench", "physics_loop", {}, 20000, "control steps/s"),
+    "physics_steps_per_s": ("physics_bench", "physics_rate", {}, 20000, "control steps/s"),
     "physics_sonar_steps_per_s": (
         "physics_bench",
-        "physics_loop",
+        "physics_rate",
         {"sonar": True},
         10000,
         "control steps/s",
     ),
     "wander1_steps_per_s": (
         "physics_bench",
-        "learning_loop",
+        "learning_rate",
         {"controller": "wander-1"},
         20000,
         "learning steps/s",
     ),
     "wander3_steps_per_s": (
         "physics_bench",
-        "learning_loop",
+        "learning_rate",
         {"controller": "wander-3"},
         10000,
         "learning steps/s",

@@ -126,7 +126,8 @@ class _Stop(Exception):
 class RecordingBrick:
     """Forwards every Brick call and remembers the last values the controller read.
 
-    The log shows what the controller saw; on a real brick this costs no extra command.
+    The log shows what the controller saw; on a real brick this costs no extra command. The calls
+    that return nothing to remember go straight to the brick's own methods.
     """
 
     def __init__(self, brick):
@@ -134,22 +135,13 @@ class RecordingBrick:
         self.sensors: list = [None, None, None, None]
         self.counts: dict[int, int] = {}
         self.battery: int | None = None
-        self.calls = 0
-
-    def on_fwd(self, port, power):
-        self._b.on_fwd(port, power)
-
-    def on_rev(self, port, power):
-        self._b.on_rev(port, power)
-
-    def off(self, port):
-        self._b.off(port)
-
-    def coast(self, port):
-        self._b.coast(port)
-
-    def wait(self, ms):
-        self._b.wait(ms)
+        self.on_fwd = brick.on_fwd
+        self.on_rev = brick.on_rev
+        self.off = brick.off
+        self.coast = brick.coast
+        self.wait = brick.wait
+        self.reset_rotation_count = brick.reset_rotation_count
+        self.current_tick = brick.current_tick
 
     def motor_rotation_count(self, port):
         v = self._b.motor_rotation_count(port)
@@ -175,9 +167,6 @@ class RecordingBrick:
         v = self._b.battery_level()
         self.battery = v
         return v
-
-    def current_tick(self):
-        return self._b.current_tick()
 
     def __getattr__(self, name):  # anything else a special brick offers
         return getattr(self._b, name)
@@ -224,6 +213,21 @@ def make_learner(cls: type[QLearningController], opts: RunOptions, rng):
     )
 
 
+def _controller_error(controller, method: str, exc: Exception) -> ControllerError:
+    """A ControllerError naming the controller's file, the line in it, the method and the error."""
+    tb = exc.__traceback__
+    line = None
+    src = type(controller).SOURCE
+    while tb is not None:
+        if tb.tb_frame.f_code.co_filename == src:
+            line = tb.tb_lineno
+        tb = tb.tb_next
+    where = f"{src}" + (f", line {line}" if line else "")
+    return ControllerError(
+        f"{where}: {type(controller).__name__}.{method}() raised {type(exc).__name__}: {exc}"
+    )
+
+
 def _call(controller, method: str, *args):
     """Call a controller method; anything it raises becomes a ControllerError naming it."""
     try:
@@ -231,17 +235,7 @@ def _call(controller, method: str, *args):
     except NxtsimError:
         raise
     except Exception as exc:
-        tb = exc.__traceback__
-        line = None
-        src = type(controller).SOURCE
-        while tb is not None:
-            if tb.tb_frame.f_code.co_filename == src:
-                line = tb.tb_lineno
-            tb = tb.tb_next
-        where = f"{src}" + (f", line {line}" if line else "")
-        raise ControllerError(
-            f"{where}: {type(controller).__name__}.{method}() raised {type(exc).__name__}: {exc}"
-        ) from exc
+        raise _controller_error(controller, method, exc) from exc
 
 
 def _checked_state(controller, value, n_states: int) -> int:
@@ -502,7 +496,6 @@ class _Runner:
         message = None
         step = start_step - 1
         t0 = time.perf_counter()
-        rewards: list[float] = []
         self.match_flags: list[bool] = []
         self.policy_changes: list[list] = []
         brick = self.brick
@@ -520,7 +513,6 @@ class _Runner:
                     old_rows,
                     verify_upto,
                     bar,
-                    rewards,
                 )
             else:
                 self._loop_reflex(
@@ -640,7 +632,7 @@ class _Runner:
                 self.on_step({"step": step})
 
     def _loop_learning(
-        self, controller, learner, brick, csv, start, step_time, old_rows, verify_upto, bar, rewards
+        self, controller, learner, brick, csv, start, step_time, old_rows, verify_upto, bar
     ):
         cls = self.cls
         n_states = cls.N_STATES
@@ -653,69 +645,83 @@ class _Runner:
         policy_text = " ".join(f"a{x}" for x in policy)
         matched = bool(expected) and policy_matches(policy, expected)
         match_flags = self.match_flags
-        # a resumed real run: rebuild the match history from the rows already logged
         self.done = start - 1
-        s = _checked_state(controller, _call(controller, "observe_state", brick), n_states)
-        a_next = learner.select_action(s) if sarsa else None
-        for step in range(start, self.n_steps + 1):
-            if sarsa:
-                a, strategy = a_next
-            else:
-                a, strategy = learner.select_action(s)
-            _call(controller, "execute_action", brick, a)
-            brick.wait(step_time)
-            sp = _checked_state(controller, _call(controller, "observe_state", brick), n_states)
-            r = _checked_reward(controller, _call(controller, "obtain_reward", brick, s, a, sp))
-            if step % battery_every == 0:
-                brick.battery_level()
-            if sarsa:
-                a_next = learner.select_action(sp)
-            if exploit:
-                alpha_used = 0.0
-                q_sa = learner.q[s - 1, a - 1]
-                rec = None
-            else:
-                rec = learner.update(s, a, r, sp, a_next[0] if sarsa else None)
-                alpha_used = rec.alpha
-                q_sa = rec.q_after[a - 1]
-                new_policy = learner.policy
-                if int(new_policy[s - 1]) != policy[s - 1]:
-                    policy = [int(x) for x in new_policy]
-                    policy_text = " ".join(f"a{x}" for x in policy)
-                    self.policy_changes.append([step, policy_text])
-                    matched = bool(expected) and policy_matches(policy, expected)
-            match_flags.append(matched)
-            rewards.append(r)
-            row = (
-                f"{step},{brick.current_tick()},s{s},a{a},s{sp},{r:g},{strategy},{alpha_used:g},"
-                f"{q_sa:.6g},{policy_text},{self._tail()}"
-            )
-            self._emit(csv, row, step, old_rows, verify_upto)
-            self.done = step
-            if self.debug is not None and rec is not None:
-                self.debug(rec, learner, cls)
-            if self.on_step is not None:
-                self.on_step(
-                    {
-                        "step": step,
-                        "s": s,
-                        "a": a,
-                        "sp": sp,
-                        "r": r,
-                        "strategy": strategy,
-                        "alpha": alpha_used,
-                        "learner": learner,
-                        "policy": policy,
-                    }
+        observe, execute = controller.observe_state, controller.execute_action
+        obtain_reward, select, wait = controller.obtain_reward, learner.select_action, brick.wait
+        phase = "observe_state"  # the controller method running, for the error message
+        try:
+            s = _checked_state(controller, observe(brick), n_states)
+            phase = None
+            a_next = select(s) if sarsa else None
+            for step in range(start, self.n_steps + 1):
+                if sarsa:
+                    a, strategy = a_next
+                else:
+                    a, strategy = select(s)
+                phase = "execute_action"
+                execute(brick, a)
+                phase = None
+                wait(step_time)
+                phase = "observe_state"
+                sp = _checked_state(controller, observe(brick), n_states)
+                phase = "obtain_reward"
+                r = _checked_reward(controller, obtain_reward(brick, s, a, sp))
+                phase = None
+                if step % battery_every == 0:
+                    brick.battery_level()
+                if sarsa:
+                    a_next = select(sp)
+                if exploit:
+                    alpha_used = 0.0
+                    q_sa = learner.q[s - 1, a - 1]
+                    rec = None
+                else:
+                    rec = learner.update(s, a, r, sp, a_next[0] if sarsa else None)
+                    alpha_used = rec.alpha
+                    q_sa = rec.q_after[a - 1]
+                    new_policy = learner.policy
+                    if int(new_policy[s - 1]) != policy[s - 1]:
+                        policy = [int(x) for x in new_policy]
+                        policy_text = " ".join(f"a{x}" for x in policy)
+                        self.policy_changes.append([step, policy_text])
+                        matched = bool(expected) and policy_matches(policy, expected)
+                match_flags.append(matched)
+                row = (
+                    f"{step},{brick.current_tick()},s{s},a{a},s{sp},{r:g},{strategy},{alpha_used:g},"
+                    f"{q_sa:.6g},{policy_text},{self._tail()}"
                 )
-            if bar is not None and step % 50 == 0:
-                bar.update(50)
-                bar.set_postfix_str(policy_text, refresh=False)
-            if ck_every and step % ck_every == 0 and step > verify_upto:
-                if csv is not None:
-                    csv.flush()
-                self._checkpoint(step, learner)
-            s = sp
+                self._emit(csv, row, step, old_rows, verify_upto)
+                self.done = step
+                if self.debug is not None and rec is not None:
+                    self.debug(rec, learner, cls)
+                if self.on_step is not None:
+                    self.on_step(
+                        {
+                            "step": step,
+                            "s": s,
+                            "a": a,
+                            "sp": sp,
+                            "r": r,
+                            "strategy": strategy,
+                            "alpha": alpha_used,
+                            "learner": learner,
+                            "policy": policy,
+                        }
+                    )
+                if bar is not None and step % 50 == 0:
+                    bar.update(50)
+                    bar.set_postfix_str(policy_text, refresh=False)
+                if ck_every and step % ck_every == 0 and step > verify_upto:
+                    if csv is not None:
+                        csv.flush()
+                    self._checkpoint(step, learner)
+                s = sp
+        except (NxtsimError, KeyboardInterrupt, _Stop):
+            raise
+        except Exception as exc:
+            if phase is None:
+                raise
+            raise _controller_error(controller, phase, exc) from exc
 
     # ------------------------------------------------------------------ outputs
     def _summary(self, learner, steps_done: int, status: str) -> dict:
