@@ -15,6 +15,7 @@ the substep loop (DESIGN.md section 6).
 from __future__ import annotations
 
 import math
+from itertools import repeat
 
 import numpy as np
 import pymunk
@@ -252,13 +253,14 @@ class World:
             else:  # pragma: no cover - a pymunk without the cffi layout
                 self._sync_drive(mean_l * to_cm, mean_r * to_cm)
             t += dt
-            target = t + 1e-9
-            while physics_ms + sub_ms <= target:
-                if fast:
+            n = int((t - physics_ms) / sub_ms + 1e-9)  # the substeps this tick covers
+            physics_ms += n * sub_ms
+            if fast:
+                for _ in repeat(None, n):
                     c_step(c_space, sub_s)  # no post-step callbacks are ever registered here
-                else:  # pragma: no cover
+            else:  # pragma: no cover
+                for _ in range(n):
                     self.space.step(sub_s)
-                physics_ms += sub_ms
         left.speed_dps, right.speed_dps = sl, sr
         left.angle_deg, right.angle_deg = ang_l, ang_r
         battery.used_mah += current * ms / 3600.0

@@ -325,6 +325,8 @@ class Learner:
         return [x / self.fp for x in row] if self.fixed else row
 
     def _check(self, what: str, value, n: int) -> int:
+        if type(value) is int and 1 <= value <= n:  # the common case, checked first
+            return value - 1
         if (
             isinstance(value, bool)
             or not isinstance(value, (int, np.integer))
@@ -382,11 +384,11 @@ class Learner:
             alpha_used = self.alpha_schedule.alpha(self.step, visits)
             new = q_update_float(float(self._q[i, j]), r, float(target), alpha_used, self.gamma)
         self._q[i, j] = new
-        row = self._q[i]
-        best = row.max()
+        row = self._q[i].tolist()  # a handful of numbers: plain Python beats numpy here
+        best = max(row)
         self._v[i] = best
         if row[self._policy[i]] != best:
-            self._policy[i] = int(np.argmax(row))
+            self._policy[i] = row.index(best)  # the lowest-numbered action attaining the max
         self.overflow_events.extend(events)
         return UpdateRecord(
             step=self.step,
@@ -396,7 +398,7 @@ class Learner:
             sp=k + 1,
             a_next=a_next,
             q_before=q_before,
-            q_after=self._row(i),
+            q_after=[x / self.fp for x in row] if self.fixed else row,
             alpha=alpha_used,
             overflows=events,
         )
