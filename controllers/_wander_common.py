@@ -42,3 +42,19 @@ def encoder_reward(brick, left_pressed, right_pressed):
         brick.motor_rotation_count(RIGHT_WHEEL) > FORWARD_THRESHOLD_DEG
     )
     return R_FORWARD if forward == 2 else R_TURN if forward == 1 else 0.0
+
+
+def turn_or_go(brick, a, speed):
+    """Table 1's actions: a1 stop, a2 left-turn, a3 right-turn (spins on the spot), a4 forward."""
+    if a == 1:
+        brick.off(LEFT_WHEEL)
+        brick.off(RIGHT_WHEEL)
+    elif a == 2:  # left-turn: counter-clockwise
+        brick.on_rev(LEFT_WHEEL, speed)
+        brick.on_fwd(RIGHT_WHEEL, speed)
+    elif a == 3:  # right-turn
+        brick.on_fwd(LEFT_WHEEL, speed)
+        brick.on_rev(RIGHT_WHEEL, speed)
+    else:  # move forward
+        brick.on_fwd(LEFT_WHEEL, speed)
+        brick.on_fwd(RIGHT_WHEEL, speed)

@@ -7,7 +7,7 @@ Parameters (Tables 3 and 5): epsilon-greedy 30 %, alpha 0.02, gamma 0.9, 2000 st
 Learned policy on the robot (Table 5): s1 -> a4, s2 -> a3, s3 -> a2, s4 -> a2 or a3.
 """
 
-from _wander_common import LEFT_WHEEL, RIGHT_WHEEL, bumpers, encoder_reward, start_step
+from _wander_common import bumpers, encoder_reward, start_step, turn_or_go
 
 from nxtsim.learning.controller import QLearningController
 
@@ -40,19 +40,8 @@ class Wander1(QLearningController):
         return 1 + left + 2 * right
 
     def execute_action(self, brick, a):
-        start_step(brick)
-        if a == 1:
-            brick.off(LEFT_WHEEL)
-            brick.off(RIGHT_WHEEL)
-        elif a == 2:  # left-turn: spin on the spot, counter-clockwise
-            brick.on_rev(LEFT_WHEEL, SPEED)
-            brick.on_fwd(RIGHT_WHEEL, SPEED)
-        elif a == 3:  # right-turn
-            brick.on_fwd(LEFT_WHEEL, SPEED)
-            brick.on_rev(RIGHT_WHEEL, SPEED)
-        else:  # move forward
-            brick.on_fwd(LEFT_WHEEL, SPEED)
-            brick.on_fwd(RIGHT_WHEEL, SPEED)
+        start_step(brick)  # zero the encoders: the reward sees this step alone
+        turn_or_go(brick, a, SPEED)
 
     def obtain_reward(self, brick, s, a, sp):
         return encoder_reward(brick, *self.pressed)  # pressed as observed in sp

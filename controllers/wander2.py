@@ -10,7 +10,7 @@ The sonar sits about 19 cm behind the bumper bar (DESIGN.md section 5), so NEAR_
 about 6 cm between the bar and the obstacle. The sonar is read only when no bumper is pressed.
 """
 
-from _wander_common import LEFT_WHEEL, RIGHT_WHEEL, SONAR, bumpers, encoder_reward, start_step
+from _wander_common import SONAR, bumpers, encoder_reward, start_step, turn_or_go
 
 from nxtsim.learning.controller import QLearningController
 
@@ -53,19 +53,8 @@ class Wander2(QLearningController):
         return 1 if brick.sensor_us(SONAR) <= NEAR_CM else 5
 
     def execute_action(self, brick, a):
-        start_step(brick)
-        if a == 1:
-            brick.off(LEFT_WHEEL)
-            brick.off(RIGHT_WHEEL)
-        elif a == 2:
-            brick.on_rev(LEFT_WHEEL, SPEED)
-            brick.on_fwd(RIGHT_WHEEL, SPEED)
-        elif a == 3:
-            brick.on_fwd(LEFT_WHEEL, SPEED)
-            brick.on_rev(RIGHT_WHEEL, SPEED)
-        else:
-            brick.on_fwd(LEFT_WHEEL, SPEED)
-            brick.on_fwd(RIGHT_WHEEL, SPEED)
+        start_step(brick)  # zero the encoders: the reward sees this step alone
+        turn_or_go(brick, a, SPEED)
 
     def obtain_reward(self, brick, s, a, sp):
         return encoder_reward(brick, *self.pressed)

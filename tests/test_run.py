@@ -247,3 +247,32 @@ def test_exploit_runs_greedy_without_learning(tmp_path):
     assert ex.summary["q"] == learned.summary["q"]
     rows = (ex.out / "steps.csv").read_text().splitlines()[1:]
     assert all(r.split(",")[6] == "exploit" for r in rows)
+
+
+def test_debug_pauses_after_each_step_and_q_saves(tmp_path):
+    out = tmp_path / "dbg"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nxtsim",
+            "run",
+            "--steps",
+            "50",
+            "--out",
+            str(out),
+            "--debug",
+            "--no-plots",
+        ],
+        input="\n\nq\n",
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 130, proc.stderr
+    shown = [line for line in proc.stdout.splitlines() if line.startswith("step ")]
+    assert [s.split(":")[0] for s in shown] == ["step 1", "step 2", "step 3"]
+    assert "Q(s1,:) before" in proc.stdout and "Q(s1,:) after" in proc.stdout
+    assert "--resume" in proc.stderr
+    assert json.loads((out / "checkpoint.json").read_text())["step"] == 3
+    assert len((out / "steps.csv").read_text().splitlines()) == 4

@@ -105,6 +105,32 @@ def _debugger():
     return show
 
 
+def options_from_args(args: argparse.Namespace):
+    """The RunOptions that the options of ``nxtsim run`` (and ``nxtsim view``) describe."""
+    from nxtsim.learning.run import RunOptions
+
+    return RunOptions(
+        controller=args.controller,
+        arena=args.arena,
+        steps=args.steps,
+        seed=args.seed,
+        out=args.out,
+        arithmetic=args.arithmetic,
+        alpha=args.alpha,
+        alpha_schedule=args.alpha_schedule,
+        gamma=args.gamma,
+        epsilon=args.epsilon,
+        fp=args.fp,
+        algorithm=args.algorithm,
+        brick=args.brick,
+        time_scale=args.time_scale,
+        checkpoint_every=args.checkpoint_every,
+        exploit=args.exploit,
+        battery_v=args.battery_v,
+        robot=_robot_overrides(args.robot),
+    )
+
+
 def _robot_overrides(path: str | None) -> dict:
     """The fields of a robot file that differ from the default robot (validated)."""
     if not path:
@@ -125,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
     from nxtsim.errors import RunError
     from nxtsim.learning.controller import QLearningController, load_controller
     from nxtsim.learning.policy import format_policy_table
-    from nxtsim.learning.run import RunOptions, run_task
+    from nxtsim.learning.run import run_task
 
     debug = _debugger() if args.debug else None
     if args.resume:
@@ -133,26 +159,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         if args.steps is not None and args.steps < 1:
             raise RunError(f"--steps must be at least 1, got {args.steps}")
-        opts = RunOptions(
-            robot=_robot_overrides(args.robot),
-            controller=args.controller,
-            arena=args.arena,
-            steps=args.steps,
-            seed=args.seed,
-            out=args.out,
-            arithmetic=args.arithmetic,
-            alpha=args.alpha,
-            alpha_schedule=args.alpha_schedule,
-            gamma=args.gamma,
-            epsilon=args.epsilon,
-            fp=args.fp,
-            algorithm=args.algorithm,
-            brick=args.brick,
-            time_scale=args.time_scale,
-            checkpoint_every=args.checkpoint_every,
-            exploit=args.exploit,
-            battery_v=args.battery_v,
-        )
+        opts = options_from_args(args)
         result = run_task(opts, progress=True, plots=not args.no_plots, debug=debug)
     s = result.summary
     cls = load_controller(s["controller"] if not args.resume else result.summary["controller"])

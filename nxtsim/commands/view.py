@@ -71,7 +71,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from nxtsim.errors import RunError
-    from nxtsim.learning.run import RunOptions
     from nxtsim.viewer import view_run
 
     if args.debug:
@@ -80,26 +79,7 @@ def run(args: argparse.Namespace) -> int:
         raise RunError(f"--steps must be at least 1, got {args.steps}")
     if args.record_every is not None and args.record_every < 1:
         raise RunError(f"--record-every must be at least 1, got {args.record_every}")
-    opts = RunOptions(
-        controller=args.controller,
-        arena=args.arena,
-        steps=args.steps,
-        seed=args.seed,
-        out=args.out,
-        arithmetic=args.arithmetic,
-        alpha=args.alpha,
-        alpha_schedule=args.alpha_schedule,
-        gamma=args.gamma,
-        epsilon=args.epsilon,
-        fp=args.fp,
-        algorithm=args.algorithm,
-        brick=args.brick,
-        time_scale=args.time_scale,
-        checkpoint_every=args.checkpoint_every,
-        exploit=args.exploit,
-        battery_v=args.battery_v,
-        robot=run_command._robot_overrides(args.robot),
-    )
+    opts = run_command.options_from_args(args)
     result, viewer = view_run(
         opts,
         speed=args.speed,
