@@ -165,10 +165,6 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
-
-
 def bench_wander2_step(steps: int = 20) -> dict[str, Any]:
     """``nxtsim bench`` figures: a wander-2 step over a 30 ms-per-direction link (read-ahead on)."""
     budget = step_budget(steps=steps)
@@ -187,3 +183,7 @@ def bench_wander2_step(steps: int = 20) -> dict[str, Any]:
         "serial_wander2_fits": p["fits"],
         "serial_wander2_link_ms_p95_one_by_one": budget["one_by_one"]["io_ms_per_step"]["p95"],
     }
+
+
+if __name__ == "__main__":
+    sys.exit(main())
