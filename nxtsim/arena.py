@@ -48,11 +48,10 @@ from .geometry import (
     box_corners,
     ensure_ccw,
     point_in_polygon,
+    point_segment_distance,
     polygon_area,
     polygon_distance,
     polygon_self_intersects,
-    polygons_overlap,
-    segments_intersect,
 )
 
 if sys.version_info >= (3, 11):
@@ -283,7 +282,7 @@ class Arena:
 
     def validate(self) -> None:
         """Raise :class:`ArenaError` for the first thing wrong with this arena."""
-        _validate_geometry(self, self.source or self.name, {})
+        _validate_geometry(self, self.source or self.name)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Arena):
@@ -510,7 +509,7 @@ class _ArenaReader:
             robot=dict(robot),
             source=self.source,
         )
-        _validate_geometry(arena, self.source, {}, reader=self)
+        _validate_geometry(arena, self.source, reader=self)
         arena.enclosure = ensure_ccw(arena.enclosure)
         return arena
 
@@ -524,9 +523,7 @@ def _bounds(pts: list[Point]) -> tuple[float, float, float, float]:
     )
 
 
-def _validate_geometry(
-    arena: Arena, source: str, _: dict, reader: _ArenaReader | None = None
-) -> None:
+def _validate_geometry(arena: Arena, source: str, reader: _ArenaReader | None = None) -> None:
     """Check the geometric rules; errors name the field as the file spells it."""
 
     def fail(field_path: str, message: str) -> ArenaError:
@@ -596,19 +593,9 @@ def _validate_geometry(
                 f"keep the start at least {clearance:g} cm from it",
             )
     for i, w in enumerate(arena.walls):
-        if any(
-            segments_intersect(w.start, w.end, a, b)
-            for a, b in _edges(_circle_box((s.x, s.y), clearance))
-        ) or polygons_overlap(w.polygon(), _circle_box((s.x, s.y), clearance * 0.7)):
-            raise fail("start", f"the robot at ({s.x:g}, {s.y:g}) cm would overlap walls[{i}]")
-
-
-def _edges(poly: list[Point]):
-    return [(poly[i], poly[(i + 1) % len(poly)]) for i in range(len(poly))]
-
-
-def _circle_box(c: Point, r: float) -> list[Point]:
-    return [
-        (c[0] + r * math.cos(k * math.pi / 8), c[1] + r * math.sin(k * math.pi / 8))
-        for k in range(16)
-    ]
+        if point_segment_distance((s.x, s.y), w.start, w.end) < clearance + w.thickness / 2:
+            raise fail(
+                "start",
+                f"the robot at ({s.x:g}, {s.y:g}) cm would overlap walls[{i}]: keep the start at "
+                f"least {clearance:g} cm from it",
+            )
