@@ -77,6 +77,11 @@ BAD = {
         + GOOD_START,
         "would overlap obstacles[0]",
     ),
+    "start on a wall": (
+        "[enclosure]\nrectangle = [100, 100]\n[[walls]]\nfrom = [40, 50]\nto = [60, 50]\n"
+        + GOOD_START,
+        "would overlap walls[0]",
+    ),
     "obstacle outside": (
         "[enclosure]\nrectangle = [100, 100]\n[[obstacles]]\ncenter = [150, 50]\nsize = [10, 10]\n"
         + GOOD_START,
