@@ -353,6 +353,8 @@ class _Runner:
             raise RunError(f"--arithmetic must be fixed or float, got {opts.arithmetic!r}")
         if opts.algorithm not in ("q", "sarsa"):
             raise RunError(f"--algorithm must be q or sarsa, got {opts.algorithm!r}")
+        if self.learning:  # the learning options are checked before anything is opened or written
+            make_learner(self.cls, opts, None)
         self.sim = sim
         self.real = False
         self._own_brick = False
