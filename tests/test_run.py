@@ -276,3 +276,42 @@ def test_debug_pauses_after_each_step_and_q_saves(tmp_path):
     assert "--resume" in proc.stderr
     assert json.loads((out / "checkpoint.json").read_text())["step"] == 3
     assert len((out / "steps.csv").read_text().splitlines()) == 4
+
+
+def test_sigterm_saves_and_resume_completes(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "term"
+    cmd = [
+        sys.executable,
+        "-m",
+        "nxtsim",
+        "run",
+        "--steps",
+        "20000",
+        "--out",
+        str(out),
+        "--no-plots",
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while not (out / "steps.csv").exists() or (out / "steps.csv").stat().st_size < 20000:
+        assert time.time() < deadline and proc.poll() is None
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "SIGTERM" in err and "--resume" in err
+    ck = json.loads((out / "checkpoint.json").read_text())
+    rows = (out / "steps.csv").read_text().splitlines()
+    assert 0 < ck["step"] < 20000 and len(rows) == ck["step"] + 1
+    done = subprocess.run(
+        [sys.executable, "-m", "nxtsim", "run", "--resume", str(out), "--no-plots"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert len((out / "steps.csv").read_text().splitlines()) == 20001
+    assert json.loads((out / "summary.json").read_text())["status"] == "complete"
