@@ -82,6 +82,9 @@ class RobotSpec:
     sonar_min_cm: float = 6.0  # closer than this the reading is unreliable
     sonar_period_ms: int = 50  # ~20 Hz; the last reading is held in between
     sonar_dropout: float = 0.005  # probability a reading is lost (255)
+    # --- the controller's link to the brick ---
+    command_latency_ms: float = 0.0  # motor commands take effect this late (0: NXC on the brick;
+    #                                  ~60 over Bluetooth, see docs/real-robot.md)
     # --- physics integration ---
     substep_ms: float = 10.0  # pymunk substep
     motor_tick_ms: float = 50.0  # wheel constraints updated at this period
@@ -167,6 +170,10 @@ class RobotSpec:
         if not 0 < self.axle_load_fraction <= 1:
             raise RobotConfigError(
                 f"{source}: 'axle_load_fraction' must be in (0, 1], got {self.axle_load_fraction}"
+            )
+        if self.command_latency_ms < 0:
+            raise RobotConfigError(
+                f"{source}: 'command_latency_ms' must be >= 0, got {self.command_latency_ms}"
             )
         if self.motor_tick_ms < self.substep_ms:
             raise RobotConfigError(

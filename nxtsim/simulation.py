@@ -90,7 +90,7 @@ class SimBrick:
         sigma = self._spec.motor_noise
         for m in self._motors_of(port):
             noise = 1.0 + sigma * self._noise_rng.standard_normal() if sigma else 1.0
-            m.command(sign * int(power), MODE_ON, noise)
+            self._world.command(m, sign * int(power), MODE_ON, noise)
 
     def on_fwd(self, port: int, power: int) -> None:
         """Run the motor(s) on ``port`` forward at ``power`` % (NXC ``OnFwd``)."""
@@ -103,12 +103,12 @@ class SimBrick:
     def off(self, port: int) -> None:
         """Brake the motor(s) on ``port`` (NXC ``Off``)."""
         for m in self._motors_of(port):
-            m.command(0, MODE_BRAKE)
+            self._world.command(m, 0, MODE_BRAKE)
 
     def coast(self, port: int) -> None:
         """Let the motor(s) on ``port`` run freely (NXC ``Coast``/``Float``)."""
         for m in self._motors_of(port):
-            m.command(0, MODE_COAST)
+            self._world.command(m, 0, MODE_COAST)
 
     def motor_rotation_count(self, port: int) -> int:
         """Whole degrees since the last reset of the motor on a single port."""

@@ -47,6 +47,7 @@ class World:
         self.rng = rng
         self.time_ms = 0.0
         self._physics_ms = 0.0
+        self._pending: list[tuple[float, Motor, int, str, float]] = []  # delayed motor commands
         self.space = space = pymunk.Space()
         space.iterations = 10
         space.collision_slop = 0.05  # cm
@@ -197,16 +198,43 @@ class World:
         drive.velocity = (v * math.cos(angle), v * math.sin(angle))
         drive.angular_velocity = omega
 
+    def command(self, motor: Motor, power: int, mode: str, noise: float = 1.0) -> None:
+        """Give ``motor`` a new setting, ``command_latency_ms`` from now (at once when 0).
+
+        The latency stands for the link between a controller on a computer and the brick (~30 ms
+        per direction over Bluetooth): an NXC program on the brick, as in the paper, has none.
+        """
+        latency = self.spec.command_latency_ms
+        if latency <= 0:
+            motor.command(power, mode, noise)
+        else:
+            self._pending.append((self.time_ms + latency, motor, power, mode, noise))
+
     def advance(self, ms: float) -> None:
         """Run the world for ``ms`` milliseconds of simulated time.
 
-        The motor commands cannot change inside one call, so the battery voltage, the wheels'
-        target speeds and lags are worked out once per call; each motor tick then runs the exact
-        first-order lag (see :class:`~nxtsim.devices.Motor`), lays the drive body on the chassis,
-        and steps pymunk through the substeps it covers.
+        Delayed motor commands (:meth:`command`) take effect at their time; between them the
+        settings are constant and :meth:`_run` does the work.
         """
         if ms <= 0:
             return
+        end = self.time_ms + ms
+        pending = self._pending
+        while pending and pending[0][0] <= end + 1e-9:
+            due, motor, power, mode, noise = pending.pop(0)
+            if due > self.time_ms:
+                self._run(due - self.time_ms)
+            motor.command(power, mode, noise)
+        if end > self.time_ms + 1e-9:
+            self._run(end - self.time_ms)
+
+    def _run(self, ms: float) -> None:
+        """Run ``ms`` ms with the motors' settings fixed.
+
+        The battery voltage, the wheels' target speeds and lags are worked out once; each motor
+        tick then runs the exact first-order lag (see :class:`~nxtsim.devices.Motor`), lays the
+        drive body on the chassis, and steps pymunk through the substeps it covers.
+        """
         spec = self.spec
         tick_ms = spec.motor_tick_ms
         sub_ms = spec.substep_ms

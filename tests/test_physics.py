@@ -217,3 +217,22 @@ def test_battery_reads_millivolts_and_drains():
     b.wait(10)
     assert b.battery_level() < start  # drained after 10 minutes at full power
     assert loaded <= start
+
+
+def test_command_latency_delays_the_motors():
+    """With the link's latency modelled, a motor command takes effect that much later."""
+    now = nxtsim.Simulation(seed=0)
+    late = nxtsim.Simulation(seed=0, robot={"command_latency_ms": 60.0})
+    for sim in (now, late):
+        sim.brick.on_fwd(OUT_BC, 80)
+    now.brick.wait(50)
+    late.brick.wait(50)
+    assert now.brick.motor_rotation_count(OUT_B) >= 5  # the wheel has started (50 ms lag)
+    assert late.brick.motor_rotation_count(OUT_B) == 0  # still the old (unpowered) setting
+    late.brick.wait(100)
+    assert late.brick.motor_rotation_count(OUT_B) > 10
+    # the same motion, shifted by the latency
+    ref = nxtsim.Simulation(seed=0)
+    ref.brick.on_fwd(OUT_BC, 80)
+    ref.brick.wait(90)
+    assert abs(late.brick.motor_rotation_count(OUT_B) - ref.brick.motor_rotation_count(OUT_B)) <= 2

@@ -44,6 +44,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--battery", type=float, dest="battery_v", help="battery voltage to start with (V)"
     )
     p.add_argument(
+        "--command-latency-ms",
+        type=float,
+        metavar="MS",
+        help="simulate the link: motor commands take effect MS ms late (~60 over Bluetooth)",
+    )
+    p.add_argument(
         "--robot",
         metavar="FILE",
         help="a robot TOML file overriding RobotSpec fields (geometry, motors, wiring)",
@@ -127,19 +133,20 @@ def options_from_args(args: argparse.Namespace):
         checkpoint_every=args.checkpoint_every,
         exploit=args.exploit,
         battery_v=args.battery_v,
-        robot=_robot_overrides(args.robot),
+        robot=_robot_overrides(args.robot, args.command_latency_ms),
     )
 
 
-def _robot_overrides(path: str | None) -> dict:
-    """The fields of a robot file that differ from the default robot (validated)."""
-    if not path:
-        return {}
+def _robot_overrides(path: str | None, latency_ms: float | None = None) -> dict:
+    """The fields of a robot file (and ``--command-latency-ms``) that differ from the default."""
     import dataclasses
 
     from nxtsim.robot import RobotSpec
 
-    spec, default = RobotSpec.load(path), RobotSpec()
+    default = RobotSpec()
+    spec = RobotSpec.load(path) if path else default
+    if latency_ms is not None:
+        spec = spec.replace(command_latency_ms=latency_ms)
     return {
         f.name: getattr(spec, f.name)
         for f in dataclasses.fields(spec)
