@@ -25,9 +25,10 @@ def _headless(opts_kw: dict, out: str) -> float:
 def _viewed(opts_kw: dict, out: str) -> tuple[float, int]:
     import pygame
 
+    from nxtsim.drawing import WINDOW_SIZE
     from nxtsim.learning.controller import load_controller
     from nxtsim.learning.run import RunOptions, run_task
-    from nxtsim.viewer import WINDOW_SIZE, LiveViewer, build_simulation
+    from nxtsim.viewer import LiveViewer, build_simulation
 
     opts = RunOptions(**opts_kw, out=out)
     pygame.display.init()

@@ -28,10 +28,7 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import pygame  # noqa: E402
 
 from .arena import ROBOT_CLEARANCE_CM, Arena, Box, PolygonObstacle, Pose, Wall  # noqa: E402
-from .errors import ArenaError  # noqa: E402
-from .geometry import point_in_polygon, point_segment_distance  # noqa: E402
-from .robot import RobotSpec  # noqa: E402
-from .viewer import (  # noqa: E402
+from .drawing import (  # noqa: E402
     COLORS,
     RobotState,
     Transform,
@@ -39,8 +36,11 @@ from .viewer import (  # noqa: E402
     _text,
     draw_arena,
     draw_robot,
-    open_window,
 )
+from .errors import ArenaError  # noqa: E402
+from .geometry import point_in_polygon, point_segment_distance  # noqa: E402
+from .robot import RobotSpec  # noqa: E402
+from .viewer import open_window  # noqa: E402
 
 __all__ = ["Tool", "Editor", "edit_arena", "GRID_STEPS_CM", "SIDE_WIDTH"]
 

@@ -110,7 +110,7 @@ class NxtTaskEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array" or self.sim is None:
             return None
-        from .viewer import render_frame
+        from .drawing import render_frame
 
         return render_frame(self.sim)
 

@@ -13,21 +13,12 @@ import pygame
 import pytest
 
 from nxtsim import OUT_BC
+from nxtsim.drawing import COLORS, SPEEDS, bumper_polylines
 from nxtsim.errors import DisplayError
 from nxtsim.learning.controller import load_controller
 from nxtsim.learning.run import RunOptions, run_task
-from nxtsim.viewer import (
-    COLORS,
-    SPEEDS,
-    LiveViewer,
-    Recorder,
-    ReplayViewer,
-    RunLog,
-    build_simulation,
-    bumper_polylines,
-    open_window,
-    view_run,
-)
+from nxtsim.replay import ReplayViewer, RunLog
+from nxtsim.viewer import LiveViewer, Recorder, build_simulation, open_window, view_run
 
 SIZE = (1200, 720)
 SHOTS = Path(os.environ.get("NXTSIM_SHOTS", "")) if os.environ.get("NXTSIM_SHOTS") else None

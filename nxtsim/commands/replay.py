@@ -17,7 +17,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nxtsim.viewer import replay_run
+    from nxtsim.replay import replay_run
 
     viewer = replay_run(
         args.run_dir,

@@ -1,0 +1,473 @@
+"""Replay (``nxtsim replay``): a run folder's ``steps.csv`` played back in the viewer.
+
+:class:`RunLog` reads the log; :class:`ReplayViewer` shows pose, sensors and the policy as it was
+at each step, with pause, speed and scrubbing, and rebuilds the Q-matrix step by step from the
+logged (s, a, R, s').
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+import pygame  # noqa: E402
+
+from .arena import Arena
+from .drawing import (
+    COLORS,
+    MAX_FPS,
+    PANEL_WIDTH,
+    SPEEDS,
+    TRAIL_STEPS,
+    WINDOW_SIZE,
+    PanelInfo,
+    PanelLayout,
+    RobotState,
+    Transform,
+    _draw_help,
+    _text,
+    draw_arena,
+    draw_panel,
+    draw_robot,
+    draw_trail,
+)
+from .errors import NxtsimError, RunError
+from .robot import RobotSpec
+from .viewer import (
+    Recorder,
+    _display_available,
+    _speed_index,
+    open_window,
+)
+
+__all__ = ["RunLog", "ReplayViewer", "replay_run"]
+
+
+# ---------------------------------------------------------------------------- replay
+@dataclass
+class RunLog:
+    """A run folder read back: the arena, the controller class and one dict per logged step."""
+
+    path: Path
+    arena: Arena
+    spec: RobotSpec
+    controller_cls: type | None
+    rows: list[dict[str, Any]]
+    q: list[np.ndarray] | None = None  # Q after each step, rebuilt from the log (None: unknown)
+    title: str = ""
+    bumper_points: list[tuple[float, float]] = field(default_factory=list)
+
+    @classmethod
+    def load(cls, run_dir: str | Path, arena: str | Path | None = None) -> RunLog:
+        """Read ``run_dir``'s ``steps.csv`` (and ``run.json``/``summary.json`` when present)."""
+        run_dir = Path(run_dir)
+        csv_path = run_dir / "steps.csv"
+        if not csv_path.exists():
+            raise RunError(
+                f"{run_dir}: not a run folder (no steps.csv): give the folder a run wrote"
+            )
+        meta: dict[str, Any] = {}
+        for name in ("run.json", "summary.json"):
+            p = run_dir / name
+            if p.exists():
+                try:
+                    meta = {**json.loads(p.read_text(encoding="utf-8")), **meta}
+                except (OSError, json.JSONDecodeError) as exc:
+                    raise RunError(f"{p}: cannot read: {exc}") from None
+        arena_ref = arena or meta.get("arena") or "A"
+        try:
+            the_arena = Arena.load(arena_ref)
+        except NxtsimError as exc:
+            raise RunError(
+                f"{run_dir}: the run's arena cannot be loaded ({exc}); give it with --arena"
+            ) from None
+        robot = meta.get("robot") or {}
+        spec = RobotSpec.from_dict({**the_arena.robot, **robot}, source=f"{run_dir} robot")
+        controller_cls = None
+        ctrl = meta.get("controller")
+        if ctrl:
+            from .learning.controller import load_controller
+
+            try:
+                controller_cls = load_controller(ctrl)
+            except NxtsimError:
+                controller_cls = None
+        rows = _read_rows(csv_path)
+        if not rows:
+            raise RunError(f"{csv_path}: the log has no steps")
+        if rows[0]["x"] is None:
+            raise RunError(
+                f"{csv_path}: the log holds no poses (a run on a real brick): nothing to draw"
+            )
+        from .simulation import Simulation
+
+        points = Simulation(the_arena, robot=spec).world.bumper_points
+        log = cls(
+            run_dir,
+            the_arena,
+            spec,
+            controller_cls,
+            rows,
+            title=f"replay {run_dir.name}",
+            bumper_points=[tuple(p) for p in points],
+        )
+        log.q = _rebuild_q(log, meta)
+        return log
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+
+def _num(v: str) -> float | None:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return None
+
+
+def _read_rows(path: Path) -> list[dict[str, Any]]:
+    rows = []
+    with open(path, encoding="utf-8", newline="") as f:
+        for raw in csv.DictReader(f):
+            row: dict[str, Any] = dict(raw)
+            row["step"] = int(raw["step"])
+            row["time_ms"] = _num(raw.get("time_ms")) or 0.0
+            row["x"], row["y"], row["h"] = (
+                _num(raw.get(k)) for k in ("x_cm", "y_cm", "heading_deg")
+            )
+            for k in ("s", "a", "sp"):
+                v = raw.get(k)
+                row[k + "_i"] = int(v[1:]) if v else None
+            row["r"] = _num(raw.get("reward"))
+            row["alpha_v"] = _num(raw.get("alpha"))
+            pol = raw.get("policy")
+            row["policy_i"] = [int(t[1:]) for t in pol.split()] if pol else None
+            rows.append(row)
+    return rows
+
+
+def _rebuild_q(log: RunLog, meta: dict) -> list[np.ndarray] | None:
+    """Q after every step, by feeding the logged (s, a, r, s') to a fresh learner of the run."""
+    cls = log.controller_cls
+    from .learning.controller import QLearningController
+
+    if cls is None or not issubclass(cls, QLearningController) or log.rows[0]["s_i"] is None:
+        return None
+    from .learning.run import RunOptions, make_learner
+
+    known = set(RunOptions.__dataclass_fields__)
+    opts = RunOptions(**{k: v for k, v in meta.items() if k in known and k not in ("start",)})
+    if opts.exploit:
+        return None
+    try:
+        learner = make_learner(cls, opts, np.random.default_rng(0))
+    except NxtsimError:
+        return None
+    out = []
+    rows = log.rows
+    sarsa = opts.algorithm == "sarsa"
+    for i, row in enumerate(rows):
+        a_next = rows[i + 1]["a_i"] if sarsa and i + 1 < len(rows) else None
+        if sarsa and a_next is None:
+            a_next = row["a_i"]
+        learner.update(row["s_i"], row["a_i"], row["r"], row["sp_i"], a_next)
+        out.append(learner.q)
+    return out
+
+
+_REPLAY_HELP = [
+    ("space", "pause / play"),
+    ("left / right", "one step back / forward"),
+    ("pgup / pgdn", "100 steps back / forward"),
+    ("home / end", "first / last step"),
+    ("+ / -", "faster / slower"),
+    ("click, drag", "scrub along the bar under the arena"),
+    ("t", "trail on/off"),
+    ("h  or  ?", "this help"),
+    ("esc, q, close", "quit"),
+]
+
+SCRUB_HEIGHT = 34  # px, the scrub bar under the arena in replay
+
+
+class ReplayViewer:
+    """Plays a :class:`RunLog` back on ``surface``: ``index`` is the row shown (0-based)."""
+
+    def __init__(self, log: RunLog, surface: pygame.Surface, speed: float = 10.0):
+        pygame.font.init()
+        self.log = log
+        self.surface = surface
+        self.index = 0
+        self.playing = True
+        self.quit = False
+        self.show_help = False
+        self.show_trail = True
+        self.speed_index = min(_speed_index(speed), len(SPEEDS) - 2)
+        self._pos = 0.0  # fractional row
+        self._dragging = False
+        w, h = surface.get_size()
+        self.arena_rect = pygame.Rect(0, 0, w - PANEL_WIDTH, h - SCRUB_HEIGHT)
+        self.panel_rect = pygame.Rect(w - PANEL_WIDTH, 0, PANEL_WIDTH, h)
+        self.scrub_rect = pygame.Rect(
+            14, h - SCRUB_HEIGHT + 8, w - PANEL_WIDTH - 28, SCRUB_HEIGHT - 16
+        )
+        self.tf = Transform(log.arena.bounds, self.arena_rect)
+        self._background = pygame.Surface(surface.get_size())
+        self._background.fill(COLORS["background"])
+        draw_arena(self._background, log.arena, self.tf)
+        self._blocks = _reward_blocks([r["r"] for r in log.rows])
+        self.layout: PanelLayout | None = None
+
+    @property
+    def speed(self) -> float:
+        """Playback rate as a real-time factor (the fastest setting plays 400 steps a second)."""
+        s = SPEEDS[self.speed_index]
+        return s if math.isfinite(s) else 100.0
+
+    def seek(self, index: int) -> None:
+        """Show row ``index`` (clamped)."""
+        self.index = max(0, min(len(self.log) - 1, int(index)))
+        self._pos = float(self.index)
+
+    def advance(self, dt_s: float) -> None:
+        """Move on by ``dt_s`` seconds of wall time at the playback speed (when playing)."""
+        if not self.playing or len(self.log) < 2:
+            return
+        step_ms = max(
+            1.0, (self.log.rows[-1]["time_ms"] - self.log.rows[0]["time_ms"]) / (len(self.log) - 1)
+        )
+        self._pos += dt_s * self.speed * 1000.0 / step_ms
+        if self._pos >= len(self.log) - 1:
+            self._pos = len(self.log) - 1
+            self.playing = False
+        self.index = int(self._pos)
+
+    def _scrub_to(self, x: float) -> None:
+        r = self.scrub_rect
+        k = (x - r.x) / max(r.w, 1)
+        self.seek(round(max(0.0, min(1.0, k)) * (len(self.log) - 1)))
+
+    def handle_event(self, event) -> None:
+        """React to one pygame event."""
+        if event.type == pygame.QUIT:
+            self.quit = True
+        elif event.type == pygame.KEYDOWN:
+            key, uni = event.key, getattr(event, "unicode", "")
+            if self.show_help and key not in (pygame.K_h, pygame.K_F1) and uni != "?":
+                self.show_help = False
+                if key == pygame.K_ESCAPE:
+                    return
+            if key == pygame.K_SPACE:
+                if not self.playing and self.index >= len(self.log) - 1:
+                    self.seek(0)
+                self.playing = not self.playing
+            elif key == pygame.K_RIGHT:
+                self.playing = False
+                self.seek(self.index + 1)
+            elif key == pygame.K_LEFT:
+                self.playing = False
+                self.seek(self.index - 1)
+            elif key == pygame.K_PAGEDOWN:
+                self.seek(self.index + 100)
+            elif key == pygame.K_PAGEUP:
+                self.seek(self.index - 100)
+            elif key == pygame.K_HOME:
+                self.seek(0)
+            elif key == pygame.K_END:
+                self.seek(len(self.log) - 1)
+            elif uni == "+" or key in (
+                pygame.K_PLUS,
+                pygame.K_EQUALS,
+                pygame.K_KP_PLUS,
+                pygame.K_UP,
+            ):
+                self.speed_index = min(self.speed_index + 1, len(SPEEDS) - 1)
+            elif uni == "-" or key in (pygame.K_MINUS, pygame.K_KP_MINUS, pygame.K_DOWN):
+                self.speed_index = max(self.speed_index - 1, 0)
+            elif key == pygame.K_t:
+                self.show_trail = not self.show_trail
+            elif key in (pygame.K_h, pygame.K_F1) or uni == "?":
+                self.show_help = not self.show_help
+            elif key in (pygame.K_ESCAPE, pygame.K_q):
+                self.quit = True
+        elif event.type == pygame.MOUSEBUTTONDOWN and event.button == 1:
+            if self.scrub_rect.inflate(0, 12).collidepoint(event.pos):
+                self._dragging = True
+                self.playing = False
+                self._scrub_to(event.pos[0])
+        elif event.type == pygame.MOUSEMOTION and self._dragging:
+            self._scrub_to(event.pos[0])
+        elif event.type == pygame.MOUSEBUTTONUP and event.button == 1:
+            self._dragging = False
+
+    def robot_state(self, index: int | None = None) -> RobotState:
+        """The robot as logged at row ``index`` (default: the one shown)."""
+        row = self.log.rows[self.index if index is None else index]
+        spec = self.log.spec
+        sensors = [row.get(f"sensor_S{i}") for i in range(1, 5)]
+
+        def sensor(port: int) -> int | None:
+            v = sensors[port] if 0 <= port < 4 else None
+            return int(v) if v not in (None, "") else None
+
+        return RobotState(
+            row["x"],
+            row["y"],
+            row["h"],
+            sensor(spec.left_bumper) or 0,
+            sensor(spec.right_bumper) or 0,
+            sensor(spec.ultrasonic),
+        )
+
+    def panel_info(self) -> PanelInfo:
+        """The panel's contents at the row shown."""
+        log, i = self.log, self.index
+        row = log.rows[i]
+        cls = log.controller_cls
+        st = self.robot_state()
+        status = [
+            (
+                "PLAYING" if self.playing else "PAUSED",
+                COLORS["greedy"] if not self.playing else COLORS["dim"],
+            ),
+            (f"{self.speed:g}x", COLORS["dim"]),
+        ]
+        policy = row["policy_i"]
+        q = log.q[i] if log.q is not None else None
+        if q is None and policy is not None and cls is not None:
+            q = None
+        return PanelInfo(
+            title=log.title,
+            step=row["step"],
+            n_steps=log.rows[-1]["step"],
+            time_ms=row["time_ms"],
+            s=row["s_i"],
+            a=row["a_i"],
+            sp=row["sp_i"],
+            r=row["r"],
+            alpha=row["alpha_v"],
+            strategy=row.get("strategy") or None,
+            q=q if q is not None else (_policy_matrix(policy, cls) if policy else None),
+            policy=policy,
+            expected=getattr(cls, "EXPECTED_POLICY", None) if cls is not None else None,
+            state_names=getattr(cls, "STATE_NAMES", ()) if cls is not None else (),
+            action_names=getattr(cls, "ACTION_NAMES", ()) if cls is not None else (),
+            reward_blocks=self._blocks[: (i + 1) // 100],
+            sensors=f"bumper L {st.left} R {st.right}   sonar {f'{st.sonar_cm} cm' if st.sonar_cm is not None else '-'}",
+            status=status,
+        )
+
+    def render(self) -> pygame.Surface:
+        """Draw the row shown on ``self.surface`` and return it."""
+        surf = self.surface
+        surf.blit(self._background, (0, 0))
+        surf.set_clip(self.arena_rect)
+        rows = self.log.rows
+        if self.show_trail:
+            lo = max(0, self.index - TRAIL_STEPS)
+            draw_trail(surf, self.tf, [(r["x"], r["y"]) for r in rows[lo : self.index + 1]])
+        draw_robot(surf, self.tf, self.log.spec, self.robot_state(), self.log.bumper_points)
+        surf.set_clip(None)
+        self.layout = draw_panel(surf, self.panel_rect, self.panel_info())
+        _text(
+            surf,
+            "h: help",
+            (self.panel_rect.x + 12, self.panel_rect.bottom - 26),
+            COLORS["dim"],
+            18,
+        )
+        r = self.scrub_rect
+        pygame.draw.rect(surf, COLORS["panel"], r, border_radius=4)
+        k = self.index / max(len(rows) - 1, 1)
+        pygame.draw.rect(surf, COLORS["plot"], (r.x, r.y, int(r.w * k), r.h), border_radius=4)
+        pygame.draw.circle(surf, COLORS["text"], (r.x + int(r.w * k), r.centery), r.h // 2 + 2)
+        if self.show_help:
+            _draw_help(surf, _REPLAY_HELP)
+        return surf
+
+    def run(
+        self, window: bool = True, recorder: Recorder | None = None, record_every: int = 1
+    ) -> None:
+        """Play in the window until quit; off-screen (``window`` False) render each row once."""
+        if not window:
+            for i in range(len(self.log)):
+                self.seek(i)
+                if recorder is not None and (i % record_every == 0 or i == len(self.log) - 1):
+                    recorder.add(self.render())
+            self.render()
+            return
+        last = time.perf_counter()
+        while not self.quit:
+            for event in pygame.event.get():
+                self.handle_event(event)
+            now = time.perf_counter()
+            self.advance(now - last)
+            last = now
+            self.render()
+            if recorder is not None:
+                recorder.add(self.surface)
+            pygame.display.flip()
+            time.sleep(1.0 / MAX_FPS)
+
+
+def _reward_blocks(rewards: Sequence[float | None]) -> list[float]:
+    blocks, acc = [], 0.0
+    for i, r in enumerate(rewards, start=1):
+        acc += r or 0.0
+        if i % 100 == 0:
+            blocks.append(acc)
+            acc = 0.0
+    return blocks
+
+
+def _policy_matrix(policy: Sequence[int], cls) -> np.ndarray:
+    n_a = getattr(cls, "N_ACTIONS", 0) or max(policy)
+    m = np.zeros((len(policy), n_a))
+    for s, a in enumerate(policy):
+        m[s, a - 1] = 1.0
+    return m
+
+
+def replay_run(
+    run_dir: str | Path,
+    *,
+    speed: float = 10.0,
+    record: str | Path | None = None,
+    window: bool | None = None,
+    size: tuple[int, int] = WINDOW_SIZE,
+    arena: str | Path | None = None,
+) -> ReplayViewer:
+    """``nxtsim replay``: play a run folder back in a window (or off-screen into ``record``)."""
+    log = RunLog.load(run_dir, arena=arena)
+    recorder = Recorder(record) if record else None
+    if window is None:
+        window = not (recorder is not None and not _display_available())
+    pygame.font.init()
+    surface = open_window(size, f"nxtsim replay: {log.path}") if window else pygame.Surface(size)
+    viewer = ReplayViewer(log, surface, speed=speed)
+    every = (
+        max(1, len(log) // 300) if recorder is not None and recorder.kind != ".png" else len(log)
+    )
+    try:
+        viewer.run(window=window, recorder=recorder if not window else None, record_every=every)
+        if recorder is not None:
+            if window:  # a window plays interactively: record the whole log off-screen after
+                off = ReplayViewer(log, pygame.Surface(size), speed=speed)
+                off.run(window=False, recorder=recorder, record_every=every)
+                recorder.close(off.surface)
+            else:
+                recorder.close(viewer.surface)
+    finally:
+        if window:
+            pygame.display.quit()
+    return viewer
