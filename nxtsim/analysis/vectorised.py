@@ -149,8 +149,10 @@ class _Blocks:
 
     def next(self) -> np.ndarray:
         if self.pos >= self.buf.shape[0]:
-            drawn = np.stack([g.random((self.block, self.width)) for g in self.rngs], axis=2)
-            self.buf = np.ascontiguousarray(drawn)
+            drawn = np.empty((len(self.rngs), self.block, self.width))
+            for g, row in zip(self.rngs, drawn, strict=True):
+                g.random(out=row)  # straight into place: no per-learner arrays to stack
+            self.buf = np.ascontiguousarray(drawn.transpose(1, 2, 0))
             self.pos = 0
         row = self.buf[self.pos]  # (width, N)
         self.pos += 1
