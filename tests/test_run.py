@@ -315,3 +315,28 @@ def test_sigterm_saves_and_resume_completes(tmp_path):
     assert done.returncode == 0, done.stderr
     assert len((out / "steps.csv").read_text().splitlines()) == 20001
     assert json.loads((out / "summary.json").read_text())["status"] == "complete"
+
+
+@pytest.mark.skipif(not __import__("shutil").which("octave-cli"), reason="octave-cli not installed")
+def test_octave_itself_reads_the_data_file(tmp_path):
+    """GNU Octave sources the run's .log as the course's scripts do, and sees the same tables."""
+    r = run(tmp_path, "oct", controller="wander-2", steps=300)
+    script = (
+        "source('wander2.log'); printf('%d ', Policy); printf('\\n'); "
+        "printf('%.4f ', Q'); printf('\\n'); printf('%d ', size(frequentist_data)); "
+        "printf('\\n'); printf('%d\\n', sum(frequentist_data(:)));"
+    )
+    proc = subprocess.run(
+        ["octave-cli", "--no-gui", "--quiet", "--eval", script],
+        cwd=r.out,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    lines = proc.stdout.splitlines()
+    assert len(lines) >= 4, proc.stdout + proc.stderr
+    assert [f"a{x}" for x in lines[0].split()] == list(r.summary["policy"].values())
+    np.testing.assert_allclose(
+        [float(x) for x in lines[1].split()], np.array(r.summary["q"]).ravel(), atol=1e-4
+    )
+    assert lines[2].split() == ["5", "4", "5"] and int(lines[3]) == 300
