@@ -58,3 +58,8 @@ def turn_or_go(brick, a, speed):
     else:  # move forward
         brick.on_fwd(LEFT_WHEEL, speed)
         brick.on_fwd(RIGHT_WHEEL, speed)
+
+
+def turn_or_go_powers(speed):
+    """The (left, right) wheel powers (%) of :func:`turn_or_go`'s actions a1..a4."""
+    return {1: (0, 0), 2: (-speed, speed), 3: (speed, -speed), 4: (speed, speed)}

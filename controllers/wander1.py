@@ -7,7 +7,7 @@ Parameters (Tables 3 and 5): epsilon-greedy 30 %, alpha 0.02, gamma 0.9, 2000 st
 Learned policy on the robot (Table 5): s1 -> a4, s2 -> a3, s3 -> a2, s4 -> a2 or a3.
 """
 
-from _wander_common import bumpers, encoder_reward, start_step, turn_or_go
+from _wander_common import bumpers, encoder_reward, start_step, turn_or_go, turn_or_go_powers
 
 from nxtsim.learning.controller import QLearningController
 
@@ -32,6 +32,7 @@ class Wander1(QLearningController):
         "both bumpers pressed",
     )
     ACTION_NAMES = ("stop", "left-turn", "right-turn", "move forward")
+    WHEEL_POWERS = turn_or_go_powers(SPEED)
     EXPECTED_POLICY = (frozenset({4}), frozenset({3}), frozenset({2}), frozenset({2, 3}))
 
     def observe_state(self, brick):

@@ -10,7 +10,7 @@ The sonar sits about 19 cm behind the bumper bar (DESIGN.md section 5), so NEAR_
 about 6 cm between the bar and the obstacle. The sonar is read only when no bumper is pressed.
 """
 
-from _wander_common import SONAR, bumpers, encoder_reward, start_step, turn_or_go
+from _wander_common import SONAR, bumpers, encoder_reward, start_step, turn_or_go, turn_or_go_powers
 
 from nxtsim.learning.controller import QLearningController
 
@@ -37,6 +37,7 @@ class Wander2(QLearningController):
         "far obstacle",
     )
     ACTION_NAMES = ("stop", "left-turn", "right-turn", "move forward")
+    WHEEL_POWERS = turn_or_go_powers(SPEED)
     EXPECTED_POLICY = (
         frozenset({2, 3}),
         frozenset({3}),

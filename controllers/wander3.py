@@ -36,6 +36,11 @@ class Wander3(QLearningController):
         for b in ("no contact", "left contact", "right contact", "both contacts")
         for r in ("< 25 cm", "25-40 cm", "40-70 cm", "> 70 cm")
     )
+    WHEEL_POWERS = {
+        1 + 3 * lw + rw: (SPEED * (0, 1, -1)[lw], SPEED * (0, 1, -1)[rw])
+        for lw in range(3)
+        for rw in range(3)
+    }
     ACTION_NAMES = tuple(f"L {WHEEL[lw]} / R {WHEEL[rw]}" for lw in range(3) for rw in range(3))
 
     def observe_state(self, brick):

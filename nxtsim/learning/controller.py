@@ -73,6 +73,8 @@ class QLearningController(Controller):
     )
     STATE_NAMES: ClassVar[tuple[str, ...]] = ()
     ACTION_NAMES: ClassVar[tuple[str, ...]] = ()
+    #: (left, right) wheel power (%) of each action, for calibration from a log (None: unknown)
+    WHEEL_POWERS: ClassVar[dict[int, tuple[int, int]] | None] = None
     #: acceptable actions per state, as in Tables 5 and 6 (None: the task declares none)
     EXPECTED_POLICY: ClassVar[tuple[frozenset[int], ...] | None] = None
 

@@ -1,0 +1,50 @@
+"""``nxtsim calibrate``: fit the robot model's motors to runs' logs (simulated or real)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+NAME = "calibrate"
+HELP = "fit the motor model (speed per volt, drift, deadband) to run logs; writes a robot file"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "runs",
+        nargs="+",
+        metavar="RUN_DIR",
+        help="run folders (their steps.csv and summary.json); several power levels "
+        "(e.g. a wander-1 and a wander-2 run) also fit the deadband",
+    )
+    p.add_argument("--out", help="robot file to write (default: print it)")
+
+
+def run(args: argparse.Namespace) -> int:
+    import json
+
+    from nxtsim.analysis.calibrate import calibrate
+    from nxtsim.errors import ModelError
+    from nxtsim.learning.controller import load_controller
+
+    logs = []
+    for d in args.runs:
+        folder = Path(d)
+        try:
+            summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ModelError(
+                f"{folder}: not a run folder with a readable summary.json ({exc})"
+            ) from None
+        logs.append((folder / "steps.csv", load_controller(summary["controller"])))
+    cal = calibrate(logs)
+    text = cal.to_toml()
+    print(text, end="")
+    print(
+        f"# drift: {cal.drift_cm_per_m():+.1f} cm sideways per metre at power 80 "
+        "(negative = to the right)"
+    )
+    if args.out:
+        Path(args.out).write_text(text, encoding="utf-8")
+        print(f"written to {args.out}; use it with nxtsim run --robot {args.out}")
+    return 0
