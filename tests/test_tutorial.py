@@ -1,0 +1,40 @@
+"""The tutorial's controller, exactly as printed in docs/tutorial.md, runs and learns."""
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "tutorial.md"
+
+
+def test_tutorial_controller_runs(tmp_path):
+    code = re.search(r"```python\n(.*?)```", DOC.read_text(), re.S).group(1)
+    path = tmp_path / "backoff.py"
+    path.write_text(code)
+    out = tmp_path / "run"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nxtsim",
+            "run",
+            str(path),
+            "--steps",
+            "600",
+            "--seed",
+            "1",
+            "--out",
+            str(out),
+            "--no-plots",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "s2 (left bumper)" in proc.stdout and "back off" in proc.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["task"] == "backoff" and set(summary["policy"]) == {"s1", "s2", "s3", "s4"}
+    assert summary["policy"]["s1"] == "a4"  # forward pays where nothing is touched
