@@ -91,6 +91,9 @@ def wander(brick: SerialBrick, steps: int, sonar: bool = True) -> list[tuple[int
 
 def test_brick_api_drives_the_simulated_robot(served) -> None:
     s = served()
+    # start 50 cm from the north wall: even if a loaded machine lets the emulated brick run on
+    # well past the 1 s asked for, the robot is still on the open floor when the encoders are read
+    s.sim.place_robot(35.0, 10.0, 90.0)
     with s.brick() as b:
         assert 8500 <= b.battery_level() <= 9600
         assert b.sleep_limit_ms == 600_000
@@ -109,6 +112,10 @@ def test_brick_api_drives_the_simulated_robot(served) -> None:
         b.reset_rotation_count(OUT_BC)
         assert b.motor_rotation_count(OUT_B) == 0 == b.motor_rotation_count(OUT_C)
         for _ in range(8):
+            b.wait(250)
+        for _ in range(8):
+            if b.sensor(S3) or b.sensor(S2):
+                break
             b.wait(250)
         assert b.sensor(S3) == 1 or b.sensor(S2) == 1  # reached the north wall (y = 70)
         assert b.motor_rotation_count(OUT_B) > 0
