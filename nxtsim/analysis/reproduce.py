@@ -51,13 +51,13 @@ CASES = [
 ]
 
 
-def run_case(args: tuple[str, str, int, int]) -> dict:
+def run_case(args: tuple[str, str, int, int] | tuple[str, str, int, int, dict]) -> dict:
     """One run: its summary figures, net signed turning (deg) and longest stuck stretch (steps)."""
-    task, arena, steps, seed = args
+    task, arena, steps, seed, robot = (*args, {})[:5]
     from ..learning.run import RunOptions, run_task
     from ..simulation import Simulation
 
-    sim = Simulation(arena=arena, seed=seed)
+    sim = Simulation(arena=arena, seed=seed, robot=dict(robot) if robot else None)
     state = {"last": sim.robot_pose(), "turn": 0.0, "stuck": 0, "longest": 0}
 
     def on_step(info):
@@ -73,7 +73,7 @@ def run_case(args: tuple[str, str, int, int]) -> dict:
         state["last"] = (x, y, h)
 
     result = run_task(
-        RunOptions(controller=task, arena=arena, steps=steps, seed=seed),
+        RunOptions(controller=task, arena=arena, steps=steps, seed=seed, robot=dict(robot)),
         sim=sim,
         on_step=on_step,
         write_files=False,
@@ -91,9 +91,11 @@ def run_case(args: tuple[str, str, int, int]) -> dict:
     }
 
 
-def reproduce(seeds: int = 20, workers: int | None = None, progress: bool = False) -> list[dict]:
-    """Every case over ``seeds`` seeds; one dict per run."""
-    jobs = [(c.task, c.arena, c.steps, seed) for c in CASES for seed in range(seeds)]
+def reproduce(
+    seeds: int = 20, workers: int | None = None, progress: bool = False, robot: dict | None = None
+) -> list[dict]:
+    """Every case over ``seeds`` seeds, on the default robot or ``robot``'s overrides."""
+    jobs = [(c.task, c.arena, c.steps, seed, robot or {}) for c in CASES for seed in range(seeds)]
     workers = workers or os.cpu_count() or 1
     if workers == 1:
         results = [run_case(j) for j in jobs]
@@ -117,7 +119,7 @@ def _stats(values: list[int]) -> str:
 def format_report(results: list[dict], seeds: int) -> str:
     """The markdown table of the paper's figures next to the simulator's."""
     lines = [
-        f"Simulator figures over {seeds} seeds (0..{seeds - 1}), default robot, fixed point.",
+        f"Simulator figures over {seeds} seeds (0..{seeds - 1}), fixed point.",
         "",
         "| task | arena | steps | paper | simulator: expected policy | simulator: learned at step "
         "mean (min to max) | clockwise | longest stuck (steps) |",

@@ -16,16 +16,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--out", default="reproduce.md", help="markdown file to write (default reproduce.md)"
     )
+    p.add_argument("--robot", metavar="FILE", help="a robot file (e.g. from nxtsim calibrate)")
+    p.add_argument(
+        "--command-latency-ms",
+        type=float,
+        metavar="MS",
+        help="motor commands take effect MS ms late, as over a Bluetooth link",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     from nxtsim.analysis.reproduce import format_report, reproduce
+    from nxtsim.commands.run import _robot_overrides
     from nxtsim.errors import RunError
 
     if args.seeds < 1:
         raise RunError(f"--seeds must be at least 1, got {args.seeds}")
-    results = reproduce(args.seeds, args.workers, progress=sys.stderr.isatty())
+
+    robot = _robot_overrides(args.robot, args.command_latency_ms)
+    results = reproduce(args.seeds, args.workers, progress=sys.stderr.isatty(), robot=robot)
     report = format_report(results, args.seeds)
+    if robot:
+        report = f"Robot overrides: {robot}\n\n" + report
     Path(args.out).write_text(report, encoding="utf-8")
     print(report)
     print(f"written to {args.out}")
