@@ -50,6 +50,11 @@ class Served:
         with self.nxt.lock:
             return self.sim.robot_pose()
 
+    def place(self, x: float, y: float, heading: float) -> None:
+        """Move the robot, under the lock the emulator's thread steps the simulation with."""
+        with self.nxt.lock:
+            self.sim.place_robot(x, y, heading)
+
     def close(self) -> None:
         self.server.stop()
         assert not self.server.alive
@@ -93,7 +98,7 @@ def test_brick_api_drives_the_simulated_robot(served) -> None:
     s = served()
     # start 50 cm from the north wall: even if a loaded machine lets the emulated brick run on
     # well past the 1 s asked for, the robot is still on the open floor when the encoders are read
-    s.sim.place_robot(35.0, 10.0, 90.0)
+    s.place(35.0, 10.0, 90.0)
     with s.brick() as b:
         assert 8500 <= b.battery_level() <= 9600
         assert b.sleep_limit_ms == 600_000
@@ -308,7 +313,7 @@ def test_wander1_over_serial_sees_the_world_the_simulation_shows(served, tmp_pat
         plots=False,
     )
     s = served(seed=seed)
-    s.sim.place_robot(*nxtsim.Simulation(arena="A", seed=seed).robot_pose())  # the default start
+    s.place(*nxtsim.Simulation(arena="A", seed=seed).robot_pose())  # the default start
     result = run_task(
         RunOptions(
             controller="wander-1",
