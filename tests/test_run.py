@@ -278,7 +278,9 @@ def test_debug_pauses_after_each_step_and_q_saves(tmp_path):
     assert len((out / "steps.csv").read_text().splitlines()) == 4
 
 
-def test_sigterm_saves_and_resume_completes(tmp_path):
+@pytest.mark.parametrize("signame,shown", [("SIGTERM", "SIGTERM"), ("SIGINT", "Ctrl-C")])
+def test_signal_saves_and_resume_completes(tmp_path, signame, shown):
+    """SIGTERM or Ctrl-C stops the run at the end of a step, with its checkpoint; resume ends it."""
     import signal
     import time
 
@@ -299,10 +301,10 @@ def test_sigterm_saves_and_resume_completes(tmp_path):
     while not (out / "steps.csv").exists() or (out / "steps.csv").stat().st_size < 20000:
         assert time.time() < deadline and proc.poll() is None
         time.sleep(0.05)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(getattr(signal, signame))
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert "SIGTERM" in err and "--resume" in err
+    assert f"({shown})" in err and "--resume" in err
     ck = json.loads((out / "checkpoint.json").read_text())
     rows = (out / "steps.csv").read_text().splitlines()
     assert 0 < ck["step"] < 20000 and len(rows) == ck["step"] + 1

@@ -475,14 +475,22 @@ class _Runner:
             csv.write(header + "\n")
         verify_upto = len(old_rows) if (self.resuming and not self.real) else 0
 
-        def term_handler(signum, frame):
-            raise _Stop("SIGTERM")
+        # A signal only asks the loop to stop at the end of the step: raised inside pymunk's C
+        # callbacks an exception would be swallowed, and a whole step keeps the logs consistent.
+        # A second Ctrl-C interrupts at once.
+        self._stop_reason = None
 
-        old_term = None
-        try:
-            old_term = signal.signal(signal.SIGTERM, term_handler)
-        except ValueError:  # not the main thread
-            old_term = None
+        def on_signal(signum, frame):
+            if signum == signal.SIGINT and self._stop_reason is not None:
+                raise KeyboardInterrupt
+            self._stop_reason = "SIGTERM" if signum == signal.SIGTERM else "Ctrl-C"
+
+        old_handlers = {}
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            try:
+                old_handlers[sig] = signal.signal(sig, on_signal)
+            except ValueError:  # not the main thread: the caller handles signals
+                break
         bar = None
         if self.progress and sys.stderr.isatty():
             from tqdm import tqdm
@@ -536,8 +544,8 @@ class _Runner:
             if csv is not None:
                 csv.flush()
                 csv.close()
-            if old_term is not None:
-                signal.signal(signal.SIGTERM, old_term)
+            for sig, handler in old_handlers.items():
+                signal.signal(sig, handler)
             if bar is not None:
                 bar.close()
             try:
@@ -632,6 +640,8 @@ class _Runner:
                 bar.update(50)
             if self.on_step is not None:
                 self.on_step({"step": step})
+            if self._stop_reason:
+                raise _Stop(self._stop_reason)
 
     def _loop_learning(
         self, controller, learner, brick, csv, start, step_time, old_rows, verify_upto, bar
@@ -717,6 +727,8 @@ class _Runner:
                     if csv is not None:
                         csv.flush()
                     self._checkpoint(step, learner)
+                if self._stop_reason:
+                    raise _Stop(self._stop_reason)
                 s = sp
         except (NxtsimError, KeyboardInterrupt, _Stop):
             raise
