@@ -81,3 +81,12 @@ class Brick(Protocol):
 
     def current_tick(self) -> int:
         """Milliseconds since the brick started."""
+
+
+def __getattr__(name: str):
+    """``nxtsim.brick.SimBrick`` (DESIGN.md's layout), loaded only when asked for: it needs pymunk."""
+    if name == "SimBrick":
+        from .simulation import SimBrick
+
+        return SimBrick
+    raise AttributeError(f"module 'nxtsim.brick' has no attribute {name!r}")
