@@ -301,30 +301,38 @@ def _step_figures(path) -> dict[str, float]:
     }
 
 
-def test_wander1_over_serial_sees_the_world_the_simulation_shows(served, tmp_path) -> None:
-    """The same learner, seed and arena on the Simulation and over SerialBrick -> pty -> emulated
-    brick at 20 x: the world it learns from (rewards, time free of contact, forward success)
-    agrees within the noise of a short run. Many-seed figures: benchmarks/serial_bench.py."""
+def _serial_run(served, tmp_path, controller: str, steps: int, seed: int, name: str):
     from nxtsim.learning.run import RunOptions, run_task
 
-    steps, seed = 320, 2
-    run_task(
-        RunOptions(controller="wander-1", steps=steps, seed=seed, out=str(tmp_path / "sim")),
-        plots=False,
-    )
     s = served(seed=seed)
     s.place(*nxtsim.Simulation(arena="A", seed=seed).robot_pose())  # the default start
-    result = run_task(
+    return run_task(
         RunOptions(
-            controller="wander-1",
+            controller=controller,
             steps=steps,
             seed=seed,
-            out=str(tmp_path / "serial"),
+            out=str(tmp_path / name),
             brick=f"serial:{s.server.device}",
             time_scale=SCALE,
         ),
         plots=False,
     )
+
+
+def test_over_serial_the_robot_sees_the_world_the_simulation_shows(served, tmp_path) -> None:
+    """Random actions (the off-line model's data collection) on the Simulation and over
+    SerialBrick -> pty -> emulated brick at 20 x: the world they meet (rewards, time free of
+    contact, forward success) agrees within the noise. A random walk, because a learner's own
+    choices would make two runs of one seed part ways; many-seed learning figures:
+    ``python -m nxtsim.benchmarks.serial_bench compare``."""
+    from nxtsim.learning.run import RunOptions, run_task
+
+    steps, seed = 800, 2
+    run_task(
+        RunOptions(controller="random_walk", steps=steps, seed=seed, out=str(tmp_path / "sim")),
+        plots=False,
+    )
+    result = _serial_run(served, tmp_path, "random_walk", steps, seed, "serial")
     assert result.status == "complete"
     direct = _step_figures(tmp_path / "sim" / "steps.csv")
     serial = _step_figures(tmp_path / "serial" / "steps.csv")
@@ -333,6 +341,21 @@ def test_wander1_over_serial_sees_the_world_the_simulation_shows(served, tmp_pat
     assert abs(direct["in_s1"] - serial["in_s1"]) < 0.12, (direct, serial)
     assert abs(direct["forward_ok"] - serial["forward_ok"]) < 0.15, (direct, serial)
     assert serial["forward_ok"] > 0.5  # forward in s1 mostly pays: the link does not blur it
+
+
+def test_wander1_over_serial_learns_what_the_simulation_learns(served, tmp_path) -> None:
+    """A short wander-1 run learns forward-when-free (s1 -> a4) on both, as all 20 seeds of the
+    long comparison do; the contact states need the long runs (docs/real-robot.md)."""
+    from nxtsim.learning.run import RunOptions, run_task
+
+    steps, seed = 320, 2
+    direct = run_task(
+        RunOptions(controller="wander-1", steps=steps, seed=seed, out=str(tmp_path / "sim")),
+        plots=False,
+    ).summary
+    serial = _serial_run(served, tmp_path, "wander-1", steps, seed, "serial").summary
+    assert direct["policy"]["s1"] == serial["policy"]["s1"] == "a4"
+    assert serial["link"]["steps"] >= steps and serial["link"]["commands_per_step"]["mean"] < 8
 
 
 def test_nxtsim_serve_prints_its_device_first_and_serves(tmp_path) -> None:
