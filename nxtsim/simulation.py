@@ -171,18 +171,6 @@ class SimBrick:
         """Battery voltage in mV, in ~14 mV steps."""
         return self._world.battery.level_mv()
 
-    def sensor_values(self) -> dict[int, int | None]:
-        """Every sensor port's value as a log shows it (None where nothing is attached).
-
-        Not part of the NXC API: the run log calls it. Reading the sonar here samples it like a read.
-        """
-        s = self._spec
-        values: dict[int, int | None] = {0: None, 1: None, 2: None, 3: None}
-        left, right = self._world.bumpers()
-        values[s.left_bumper] = left
-        values[s.right_bumper] = right
-        return values
-
 
 class Simulation:
     """A simulated NXT robot in an arena: ``sim.brick`` is its Brick, time moves by ``brick.wait``.

@@ -26,7 +26,7 @@ except ImportError:  # pragma: no cover - a pymunk without the cffi module layou
     _cp = None
 
 from .arena import Arena, Pose
-from .devices import MODE_COAST, Battery, Motor, Ultrasonic
+from .devices import Battery, Motor, Ultrasonic
 from .robot import RobotSpec
 
 __all__ = ["World", "ROBOT_GROUP"]
@@ -369,8 +369,3 @@ class World:
                 for p in hit.contact_point_set.points:
                     deepest = max(deepest, -p.distance)
         return deepest
-
-    def coast_all(self) -> None:
-        """Cut the power of both motors."""
-        self.left_motor.command(0, MODE_COAST)
-        self.right_motor.command(0, MODE_COAST)
