@@ -189,6 +189,12 @@ def _text(surf, text: str, pos, color=None, size: int = 20, anchor: str = "tople
     return r
 
 
+def _grid(lo: float, hi: float, step: float) -> list[float]:
+    """The multiples of ``step`` from just below ``lo`` up to ``hi`` (cm): grid line positions."""
+    first = math.floor(lo / step)
+    return [k * step for k in range(first, math.floor(hi / step + 1e-9) + 1)]
+
+
 def draw_arena(
     surf: pygame.Surface, arena: Arena, tf: Transform, grid_cm: float = 10.0
 ) -> pygame.Rect:
@@ -198,26 +204,16 @@ def draw_arena(
     floor.fill(COLORS["floor"])
     x0, y0, x1, y1 = arena.bounds
     if grid_cm > 0 and tf.px(grid_cm) >= 4:
-        gx = math.floor(x0 / grid_cm) * grid_cm
-        while gx <= x1 + 1e-9:
-            a, b = tf.to_screen((gx, y0)), tf.to_screen((gx, y1))
+        lines = [((g, y0), (g, y1)) for g in _grid(x0, x1, grid_cm)]
+        lines += [((x0, g), (x1, g)) for g in _grid(y0, y1, grid_cm)]
+        for p, q in lines:
+            a, b = tf.to_screen(p), tf.to_screen(q)
             pygame.draw.line(
                 floor,
                 COLORS["grid"],
                 (a[0] - rect.x, a[1] - rect.y),
                 (b[0] - rect.x, b[1] - rect.y),
             )
-            gx += grid_cm
-        gy = math.floor(y0 / grid_cm) * grid_cm
-        while gy <= y1 + 1e-9:
-            a, b = tf.to_screen((x0, gy)), tf.to_screen((x1, gy))
-            pygame.draw.line(
-                floor,
-                COLORS["grid"],
-                (a[0] - rect.x, a[1] - rect.y),
-                (b[0] - rect.x, b[1] - rect.y),
-            )
-            gy += grid_cm
     cut = pygame.Surface(rect.size)
     cut.fill(COLORS["outside"])
     key = (255, 0, 255)
