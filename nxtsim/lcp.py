@@ -679,19 +679,24 @@ def encode_command(command: Command, *, reply: bool = True) -> bytes:
     return tg
 
 
-def decode_command(telegram: bytes) -> tuple[Command, bool]:
-    """``(command, reply_wanted)`` from a direct-command telegram (without length prefix)."""
+def _sized(telegram: bytes, minimum: int, what: str, fields: str) -> bytes:
+    """``telegram`` as bytes, if its length is within ``minimum`` .. MAX_TELEGRAM."""
     telegram = _as_bytes(telegram)
-    if len(telegram) < 2:
+    if len(telegram) < minimum:
         raise TelegramError(
-            f"a command telegram needs at least 2 bytes (type, opcode), got "
+            f"{what} needs at least {minimum} bytes ({fields}), got "
             f"{len(telegram)}: {_hex(telegram)}"
         )
     if len(telegram) > MAX_TELEGRAM:
         raise TelegramError(
-            f"a direct-command telegram is at most {MAX_TELEGRAM} bytes, got {len(telegram)}",
-            Status.ILLEGAL_SIZE,
+            f"{what} is at most {MAX_TELEGRAM} bytes, got {len(telegram)}", Status.ILLEGAL_SIZE
         )
+    return telegram
+
+
+def decode_command(telegram: bytes) -> tuple[Command, bool]:
+    """``(command, reply_wanted)`` from a direct-command telegram (without length prefix)."""
+    telegram = _sized(telegram, 2, "a command telegram", "type, opcode")
     kind, opcode = telegram[0], telegram[1]
     if kind not in (DIRECT_REPLY, DIRECT_NO_REPLY):
         what = "a system command" if kind in (SYSTEM_REPLY, SYSTEM_NO_REPLY) else "unknown"
@@ -732,17 +737,7 @@ def encode_reply(reply: Reply) -> bytes:
 
 def decode_reply(telegram: bytes, expect: int | None = None) -> Reply:
     """The reply in ``telegram`` (without length prefix); with ``expect``, its opcode must be it."""
-    telegram = _as_bytes(telegram)
-    if len(telegram) < 3:
-        raise TelegramError(
-            f"a reply telegram needs at least 3 bytes (0x02, opcode, status), got "
-            f"{len(telegram)}: {_hex(telegram)}"
-        )
-    if len(telegram) > MAX_TELEGRAM:
-        raise TelegramError(
-            f"a reply telegram is at most {MAX_TELEGRAM} bytes, got {len(telegram)}",
-            Status.ILLEGAL_SIZE,
-        )
+    telegram = _sized(telegram, 3, "a reply telegram", "0x02, opcode, status")
     if telegram[0] != REPLY:
         raise TelegramError(f"byte 0 (telegram type) is 0x{telegram[0]:02X}: a reply is 0x02")
     opcode, status = telegram[1], telegram[2]
