@@ -1,9 +1,7 @@
 """Arena files: the built-ins, round trips, and one clear error for every kind of mistake."""
 
-import subprocess
-import sys
-
 import pytest
+from helpers import cli
 
 from nxtsim.arena import Arena, Box, builtin_arena_names
 from nxtsim.errors import ArenaError
@@ -138,22 +136,15 @@ def test_error_names_the_line():
 def test_cli_prints_the_error_without_traceback(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text("[enclosure]\nrectangle = [100, 100]\n[start]\nx = 500.0\ny = 5.0\n")
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nxtsim",
-            "run",
-            "bumper_demo",
-            "--arena",
-            str(path),
-            "--steps",
-            "5",
-            "--out",
-            str(tmp_path / "run"),
-        ],
-        capture_output=True,
-        text=True,
+    proc = cli(
+        "run",
+        "bumper_demo",
+        "--arena",
+        str(path),
+        "--steps",
+        "5",
+        "--out",
+        str(tmp_path / "run"),
         timeout=120,
     )
     assert proc.returncode == 2
@@ -162,9 +153,7 @@ def test_cli_prints_the_error_without_traceback(tmp_path):
 
 
 def test_arenas_command_lists_sizes():
-    proc = subprocess.run(
-        [sys.executable, "-m", "nxtsim", "arenas"], capture_output=True, text=True, timeout=120
-    )
+    proc = cli("arenas", timeout=120)
     assert proc.returncode == 0
     lines = proc.stdout.splitlines()
     assert any(line.startswith("A ") and "70 x 70" in line for line in lines)

@@ -1,9 +1,7 @@
 """Calibration recovers the motor figures of a robot from its runs' logs."""
 
-import subprocess
-import sys
-
 import pytest
+from helpers import cli
 
 from nxtsim.analysis.calibrate import calibrate
 from nxtsim.errors import ModelError
@@ -49,30 +47,18 @@ def test_two_power_levels_fit_the_deadband_too(logs):
 def test_cli_writes_a_robot_file_run_accepts(logs, tmp_path):
     runs = [str(p.parent) for p, _ in logs]
     robot = tmp_path / "robot.toml"
-    proc = subprocess.run(
-        [sys.executable, "-m", "nxtsim", "calibrate", *runs, "--out", str(robot)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    proc = cli("calibrate", *runs, "--out", str(robot), timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "motor_gain_right" in robot.read_text()
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nxtsim",
-            "run",
-            "--steps",
-            "20",
-            "--robot",
-            str(robot),
-            "--out",
-            str(tmp_path / "r"),
-            "--no-plots",
-        ],
-        capture_output=True,
-        text=True,
+    proc = cli(
+        "run",
+        "--steps",
+        "20",
+        "--robot",
+        str(robot),
+        "--out",
+        str(tmp_path / "r"),
+        "--no-plots",
         timeout=120,
     )
     assert proc.returncode == 0, proc.stderr

@@ -1,7 +1,6 @@
 """nxtsim reproduce: the paper's experiments run and land in the report."""
 
-import subprocess
-import sys
+from helpers import cli
 
 from nxtsim.analysis.reproduce import CASES, format_report, reproduce, run_case
 
@@ -24,23 +23,7 @@ def test_robot_overrides_reach_the_runs():
 
 def test_cli_writes_the_markdown(tmp_path):
     out = tmp_path / "r.md"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nxtsim",
-            "reproduce",
-            "--seeds",
-            "1",
-            "--workers",
-            "2",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    proc = cli("reproduce", "--seeds", "1", "--workers", "2", "--out", str(out), timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert out.read_text().startswith("Simulator figures over 1 seeds")
     assert "| wander-3 | C | 2000 |" in proc.stdout

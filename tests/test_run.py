@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 import pytest
+from helpers import cli
 
 from nxtsim.errors import ControllerError
 from nxtsim.learning.octave_log import read_octave_log
@@ -19,24 +20,17 @@ def run(tmp_path, name, **kw):
 
 def test_bumper_demo_cli_writes_log_and_trajectory(tmp_path):
     out = tmp_path / "demo"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nxtsim",
-            "run",
-            "bumper_demo",
-            "--arena",
-            "B",
-            "--steps",
-            "400",
-            "--seed",
-            "1",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
+    proc = cli(
+        "run",
+        "bumper_demo",
+        "--arena",
+        "B",
+        "--steps",
+        "400",
+        "--seed",
+        "1",
+        "--out",
+        str(out),
         timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
@@ -200,32 +194,12 @@ def test_broken_controller_messages(tmp_path, kind):
         run_task(RunOptions(controller=str(path), steps=5, out=str(tmp_path / "r")), plots=False)
     msg = str(info.value)
     assert str(path) in msg and "observe_state" in msg and expected in msg, msg
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nxtsim",
-            "run",
-            str(path),
-            "--steps",
-            "5",
-            "--out",
-            str(tmp_path / "cli"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    proc = cli("run", str(path), "--steps", "5", "--out", str(tmp_path / "cli"), timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and expected in proc.stderr
 
 
 def test_default_run_prints_the_papers_table(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, "-m", "nxtsim", "run", "--steps", "300", "--out", str(tmp_path / "d")],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    proc = cli("run", "--steps", "300", "--out", str(tmp_path / "d"), timeout=300)
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     assert "wander-1 in arena A" in out
@@ -251,22 +225,15 @@ def test_exploit_runs_greedy_without_learning(tmp_path):
 
 def test_debug_pauses_after_each_step_and_q_saves(tmp_path):
     out = tmp_path / "dbg"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nxtsim",
-            "run",
-            "--steps",
-            "50",
-            "--out",
-            str(out),
-            "--debug",
-            "--no-plots",
-        ],
+    proc = cli(
+        "run",
+        "--steps",
+        "50",
+        "--out",
+        str(out),
+        "--debug",
+        "--no-plots",
         input="\n\nq\n",
-        capture_output=True,
-        text=True,
         timeout=120,
     )
     assert proc.returncode == 130, proc.stderr
@@ -308,12 +275,7 @@ def test_signal_saves_and_resume_completes(tmp_path, signame, shown):
     ck = json.loads((out / "checkpoint.json").read_text())
     rows = (out / "steps.csv").read_text().splitlines()
     assert 0 < ck["step"] < 20000 and len(rows) == ck["step"] + 1
-    done = subprocess.run(
-        [sys.executable, "-m", "nxtsim", "run", "--resume", str(out), "--no-plots"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    done = cli("run", "--resume", str(out), "--no-plots", timeout=120)
     assert done.returncode == 0, done.stderr
     assert len((out / "steps.csv").read_text().splitlines()) == 20001
     assert json.loads((out / "summary.json").read_text())["status"] == "complete"

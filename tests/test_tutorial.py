@@ -2,9 +2,9 @@
 
 import json
 import re
-import subprocess
-import sys
 from pathlib import Path
+
+from helpers import cli
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "tutorial.md"
 
@@ -14,23 +14,16 @@ def test_tutorial_controller_runs(tmp_path):
     path = tmp_path / "backoff.py"
     path.write_text(code)
     out = tmp_path / "run"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nxtsim",
-            "run",
-            str(path),
-            "--steps",
-            "600",
-            "--seed",
-            "1",
-            "--out",
-            str(out),
-            "--no-plots",
-        ],
-        capture_output=True,
-        text=True,
+    proc = cli(
+        "run",
+        str(path),
+        "--steps",
+        "600",
+        "--seed",
+        "1",
+        "--out",
+        str(out),
+        "--no-plots",
         timeout=120,
     )
     assert proc.returncode == 0, proc.stderr
