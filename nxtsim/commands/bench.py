@@ -44,6 +44,20 @@ FIGURES = {
         10000,
         "learning steps/s",
     ),
+    "wander1_ceiling": (
+        "ceiling_bench",
+        "chipmunk_ceiling",
+        {"controller": "wander-1", "target": 1.7},
+        None,
+        "x the minimal pymunk loop at most, while Chipmunk steps the touching ticks",
+    ),
+    "wander3_ceiling": (
+        "ceiling_bench",
+        "chipmunk_ceiling",
+        {"controller": "wander-3", "target": 0.9},
+        None,
+        "x the minimal pymunk loop at most, while Chipmunk steps the touching ticks",
+    ),
     "physics_parallel_speedup_2_procs": ("physics_bench", "parallel_speedup", {}, 1.7, "x"),
     "model_q_updates_per_s": ("model_bench", "bench_model_q_updates", {}, 5e7, "Q-updates/s"),
     "physics_sweep_speedup_2_workers": ("model_bench", "bench_physics_sweep_speedup", {}, 1.7, "x"),
@@ -96,6 +110,7 @@ def measure(keys=None, echo=None) -> dict:
     out: dict = {}
     skipped: dict = {}
     baselines: list[float] = []
+    parts: dict[str, list[str]] = {}  # the keys of the figures that give several
     for key in keys or FIGURES:
         module_name, func, kwargs, _, _ = FIGURES[key]
         try:
@@ -107,8 +122,9 @@ def measure(keys=None, echo=None) -> dict:
         if key in REALTIME:  # the baseline just before the figure: the same load on the machine
             baselines.append(baseline_rate())
         value = fn(**kwargs)
-        if isinstance(value, dict):
+        if isinstance(value, dict):  # a figure of several keys
             out.update(value)
+            parts[key] = list(value)
         else:
             out[key] = value
         if key == "baseline_steps_per_s":
@@ -119,15 +135,18 @@ def measure(keys=None, echo=None) -> dict:
         if baselines:
             out["baseline_steps_per_s"] = max(baselines)
         if echo:
-            echo(key, out)
+            echo(key, out, parts.get(key, [key]))
     if skipped:
         out["skipped"] = skipped
     return out
 
 
 def run(args: argparse.Namespace) -> int:
-    def echo(key, out):
-        if not args.json:
+    def echo(key, out, produced):
+        if not args.json and produced != [key]:
+            for name in produced:
+                print(f"{name:<36} {out[name]:>14,.3f}", flush=True)
+        elif not args.json:
             _, _, _, target, unit = FIGURES[key]
             value = out.get(key)
             if isinstance(value, (int, float)):
