@@ -72,3 +72,24 @@ def test_a_full_disk_leaves_a_resumable_run(tmp_path, mount):
     assert done.returncode == 0, done.stderr
     for name in ("steps.csv", "summary.json"):
         assert (out / name).read_bytes() == (whole / name).read_bytes(), name
+
+
+def test_options_given_with_resume_are_refused_not_ignored(tmp_path):
+    out = tmp_path / "run"
+    assert cli("run", "--steps", "20", "--out", str(out), "--no-plots").returncode == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    for extra, named in ((["--arena", "C", "--seed", "3"], "--arena, --seed"),
+                         (["wander-2"], "CONTROLLER"), (["--gamma", "0.5"], "--gamma")):  # fmt: skip
+        for command in ("run", "view"):
+            line = one_line_error(cli(command, *extra, "--resume", str(out), "--no-window"
+                                      if command == "view" else "--no-plots"))  # fmt: skip
+            assert f"{named} cannot be given with --resume" in line, line
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing touched
+
+
+def test_watching_a_finished_run_says_it_is_complete_and_exits_0(tmp_path):
+    out = tmp_path / "run"
+    assert cli("run", "--steps", "20", "--out", str(out), "--no-plots").returncode == 0
+    proc = cli("view", "--resume", str(out), "--no-window")
+    assert proc.returncode == 0, proc.stderr
+    assert "is complete: 20 of 20 steps" in proc.stdout

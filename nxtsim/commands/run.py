@@ -233,6 +233,31 @@ def run(args: argparse.Namespace) -> int:
         return _run(args)
 
 
+#: what may be given with ``--resume``: everything else is the resumed run's own (run.json)
+RESUME_FLAGS = {"resume", "steps", "no_plots", "debug"}
+
+
+def refuse_flags_with_resume(args: argparse.Namespace) -> None:
+    """With ``--resume``, refuse any run option given that the resumed run would ignore."""
+    from nxtsim.errors import RunError
+
+    if not args.resume:
+        return
+    parser = argparse.ArgumentParser(add_help=False)
+    add_arguments(parser)
+    defaults = vars(parser.parse_args([]))
+    given = [
+        flag_of(name) for name, default in defaults.items()
+        if name not in RESUME_FLAGS and getattr(args, name, default) != default
+    ]  # fmt: skip
+    if given:
+        raise RunError(
+            f"{', '.join(given)} cannot be given with --resume: the run in {args.resume} goes on "
+            "with its own options (run.json); only --steps (to extend it), --no-plots and --debug "
+            "may be given"
+        )
+
+
 def _run(args: argparse.Namespace) -> int:
     from nxtsim.runner.run import run_task
     from nxtsim.tasks.controller import QLearningController
@@ -245,6 +270,7 @@ def _run(args: argparse.Namespace) -> int:
         return run_program_command(args)
     from nxtsim.runner.resume import RunAlreadyComplete
 
+    refuse_flags_with_resume(args)
     debug = _debugger() if args.debug else None
     if args.resume:
         _say_what_resume_runs(args.resume)

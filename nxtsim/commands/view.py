@@ -82,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _view(args: argparse.Namespace) -> int:
     from nxtsim.errors import RunError
+    from nxtsim.runner.resume import RunAlreadyComplete
     from nxtsim.ui.viewer import view_run
     from nxtsim.vm.run import is_program_path
 
@@ -94,18 +95,23 @@ def _view(args: argparse.Namespace) -> int:
         raise RunError("nxtsim view has its own step-by-step: press n (or space) in the window")
     if args.record_every is not None and args.record_every < 1:
         raise RunError(f"--record-every must be at least 1, got {args.record_every}")
+    run_command.refuse_flags_with_resume(args)
     opts = run_command.options_from_args(args)
-    result, viewer = view_run(
-        opts,
-        speed=args.speed,
-        record=args.record,
-        record_every=args.record_every,
-        record_width=args.record_width,
-        window=False if args.no_window else None,
-        size=args.size,
-        plots=not args.no_plots,
-        resume=args.resume,
-    )
+    try:
+        result, viewer = view_run(
+            opts,
+            speed=args.speed,
+            record=args.record,
+            record_every=args.record_every,
+            record_width=args.record_width,
+            window=False if args.no_window else None,
+            size=args.size,
+            plots=not args.no_plots,
+            resume=args.resume,
+        )
+    except RunAlreadyComplete as done:  # nothing to watch: as nxtsim run says it
+        print(done)
+        return 0
     s = result.summary
     print(
         f"{s['task']} in arena {s['arena']}, seed {s['seed']}: {s['steps']} steps ({s['status']}), "
