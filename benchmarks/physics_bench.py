@@ -86,16 +86,26 @@ def learning_loop(controller: str = "wander-1", steps: int = 10000, seed: int = 
     return result.steps_per_s
 
 
-def _physics_worker(seed: int) -> float:
-    return physics_loop(steps=10000, seed=seed)
+PARALLEL_STEPS = 10000  # control steps per process
+WARM_UP_STEPS = 200  # control steps each worker runs before the timing: imports, arena grids
+
+
+def _physics_worker(seed: int, steps: int = PARALLEL_STEPS) -> float:
+    return physics_loop(steps=steps, seed=seed)
 
 
 def parallel_speedup(workers: int = 2) -> float:
-    """Summed rate of ``workers`` processes running the physics loop at once, over one process."""
-    single = physics_loop(steps=10000, seed=0)
+    """Summed rate of ``workers`` processes running the physics loop at once, over one process.
+
+    Every worker is started and warmed up (imports, the arena's clearance grid) before the
+    timing, as the single process is: the pool starts its processes on demand, so one warm-up
+    task would leave the others' start-up inside the timed part.
+    """
+    physics_loop(steps=WARM_UP_STEPS, seed=99)
+    single = physics_loop(steps=PARALLEL_STEPS, seed=0)
     with ProcessPoolExecutor(workers) as pool:
-        pool.submit(_physics_worker, 99).result()  # warm the pool up
+        list(pool.map(_physics_worker, [99] * workers, [WARM_UP_STEPS] * workers))
         t0 = time.perf_counter()
         list(pool.map(_physics_worker, range(workers)))
         wall = time.perf_counter() - t0
-    return workers * 10000 / wall / single
+    return workers * PARALLEL_STEPS / wall / single
