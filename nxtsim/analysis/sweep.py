@@ -2,11 +2,8 @@
 
 A sweep is a grid of configurations (alpha x gamma x epsilon, plus fixed settings) cut into
 *units*, each a plain JSON-able dict; ``run_one(unit) -> dict`` computes one unit and depends on
-nothing else, so the units can go to any executor and the results do not depend on which:
-
-* ``"serial"``: in this process;
-* ``"process"``: a process pool (``workers``, default all cores);
-* ``"dask://HOST:PORT"`` or a ``dask.distributed.Client``: a Dask cluster.
+nothing else, so the units can go to any executor of :mod:`.executors` (serial, a process pool,
+a Dask cluster) and the results do not depend on which.
 
 **Model sweeps** (:func:`run_model_unit`): one unit per grid point, ``seeds`` learners stepped at
 once by :func:`~nxtsim.analysis.vectorised.run_vectorised` (learner i = seed index i, the same in
@@ -39,13 +36,14 @@ import itertools
 import json
 import math
 import os
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from nxtsim.analysis.executors import map_units
 from nxtsim.analysis.sweep_folder import claim_sweep_folder, sweep_identity
 from nxtsim.analysis.sweep_physics import physics_batches, run_physics_batch, run_physics_unit
 from nxtsim.errors import OptionError, RunError
@@ -267,76 +265,6 @@ def run_one(unit: dict) -> dict:
     if unit.get("kind") == "physics":
         return run_physics_unit(unit)
     return run_model_unit(unit)
-
-
-# ------------------------------------------------------------------ executors
-def map_units(
-    fn: Callable[[dict], dict],
-    units: Sequence[dict],
-    executor: Any = "serial",
-    workers: int | None = None,
-) -> Iterator[tuple[dict, dict]]:
-    """Yield ``(unit, fn(unit))`` as they finish, on the chosen executor (module docstring)."""
-    if not units:
-        return
-    if executor in (None, "serial"):
-        for u in units:
-            yield u, fn(u)
-        return
-    if executor == "process":
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        n = workers or os.cpu_count() or 1
-        with ProcessPoolExecutor(max_workers=min(n, len(units))) as pool:
-            futures = {pool.submit(fn, u): u for u in units}
-            try:
-                for f in as_completed(futures):
-                    yield futures[f], f.result()
-            except BaseException:
-                for f in futures:
-                    f.cancel()
-                raise
-        return
-    client, own = _dask_client(executor)
-    try:
-        from distributed import as_completed as dask_completed
-
-        futures = client.map(fn, list(units), pure=False)
-        index = {f.key: u for f, u in zip(futures, units, strict=True)}
-        for f in dask_completed(futures):
-            yield index[f.key], f.result()
-    finally:
-        if own:
-            client.close()
-
-
-def _dask_address(executor: str) -> str:
-    """``HOST:PORT`` of ``dask://HOST:PORT``, or a RunError saying what is missing."""
-    host, _, port = executor[len("dask://") :].rpartition(":")
-    if not host or not port.isdigit() or not 1 <= int(port) <= 65535:
-        raise RunError(
-            f"--executor {executor!r}: give the Dask scheduler as dask://HOST:PORT, "
-            "for example dask://localhost:8786"
-        )
-    return f"{host}:{port}"
-
-
-def _dask_client(executor):
-    if isinstance(executor, str):
-        if not executor.startswith("dask://"):
-            raise RunError(f"--executor {executor!r}: use serial, process, or dask://HOST:PORT")
-        try:
-            from distributed import Client
-        except ImportError:
-            raise RunError(
-                "--executor dask:// needs dask.distributed: pip install 'nxtsim[dask]'"
-            ) from None
-        address = "tcp://" + _dask_address(executor)
-        try:
-            return Client(address, timeout=10), True
-        except OSError as exc:
-            raise RunError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
-    return executor, False  # a dask.distributed.Client
 
 
 # ------------------------------------------------------------------ aggregation and files
