@@ -19,15 +19,20 @@ import numpy as np
 from numba import njit
 
 from nxtsim.learning.kernels import (
+    FIELD_BITS,
+    FIELD_MASK,
+    GOLDEN_U64,
     choose,
     greedy_after,
+    mix64,
     stream_word,
     update_fixed,
+    update_fixed_magic,
     update_fixed_unchecked,
     update_float,
 )
 
-__all__ = ["U53", "LANES", "thresholds", "run_model"]
+__all__ = ["U53", "LANES", "CHUNK", "thresholds", "run_model", "run_model_fixed_q"]
 
 U53 = float(1 << 53)  # the scale of a model word's uniform
 
@@ -159,3 +164,167 @@ def run_model(sel_keys, mod_keys, th, start_th, start_s, rtab_i, rtab_f, init_po
                 final_ok[n] = ok_count[g] == S
                 if final_ok[n] and steps > 0:
                     learned_at[n] = last_bad[g] + 1 if bad_seen[g] else 1
+
+
+CHUNK = 64  # steps whose random words are made at once, before the steps use them
+GREEDY, LEAST = -1, -2  # selection codes (>= 0: the uniform action of an exploration)
+N_OK, BAD_SEEN, LAST_BAD, WINDOW = 0, 1, 2, 3  # a learner's counters, after its S "ok" flags
+
+
+@njit(cache=True)
+def _fill_words(sel_z, mod_z, codes, m_words, count, e0, e1, n_actions):
+    """Words ``1 .. count`` after the Weyl sums ``sel_z`` and ``mod_z`` (``key + (k + 1) *
+    GOLDEN`` of the word before) of a learner's two streams, reduced to what a step reads: the
+    selection code (:func:`choose`'s choice where it needs no table) and ``w >> 11``. The words
+    are independent, so the compiler runs this loop in vector registers."""
+    for j in range(count):
+        w = mix64(sel_z + np.uint64(j + 1) * GOLDEN_U64)
+        explore = np.int64(w >> np.uint64(43)) < e0
+        least = np.int64((w >> np.uint64(22)) & FIELD_MASK) < e1
+        uniform = (np.int64((w >> np.uint64(1)) & FIELD_MASK) * n_actions) >> FIELD_BITS
+        code = LEAST if least else uniform
+        codes[j] = code if explore else GREEDY
+        m_words[j] = np.int64(mix64(mod_z + np.uint64(j + 1) * GOLDEN_U64) >> np.uint64(11))
+
+
+@njit(cache=True, inline="always")
+def _least_explored(cnt, base, n_actions):
+    """The least-explored action of the counts ``cnt[base : base + n_actions]`` (the first)."""
+    best = 0
+    for j in range(1, n_actions):
+        if cnt[base + j] < cnt[base + best]:
+            best = j
+    return best
+
+
+@njit(cache=True)
+def _policy_changed(trk, S, s, now_ok, t):
+    """Track a change of Policy(s) at step ``t`` in a learner's counters ``trk`` (the flags
+    ``trk[:S]``, then N_OK, BAD_SEEN, LAST_BAD): the policy is all expected from the step after
+    LAST_BAD on, while N_OK == S."""
+    was_all = trk[S + N_OK] == S
+    trk[S + N_OK] += np.int64(now_ok) - trk[s]
+    trk[s] = now_ok
+    if was_all and trk[S + N_OK] != S:
+        trk[S + BAD_SEEN] = 1
+    elif not was_all and trk[S + N_OK] == S:
+        trk[S + LAST_BAD] = t - 1  # every step since the policy left the expected set
+
+
+@njit(cache=True, inline="always")
+def _q_step(s, code, m, alpha, total, n_over, cnt, qi, vi, pol, thf, rtab_i, par):
+    """A step of one learner from state ``s`` (see run_model; ``par`` = (S, A, gamma_FP, FP,
+    magic, bits, checked)): returns (s', reward total, overflow count, Policy(s) before, after).
+    Indices are unsigned: numba adds a negative-index fix-up to each signed one. (No branch here
+    writes to an array: numba then keeps a reference count per array and step.)"""
+    S, A, gamma_fp, fp, magic, bits, checked = par
+    U, base = np.uint64, s * A
+    p = pol[U(s)]
+    a = code if code >= 0 else p
+    if code == LEAST:
+        a = _least_explored(cnt, base, A)
+    row = base + a
+    sp = 0
+    for k in range(S - 1):
+        sp += thf[U(row * (S - 1) + k)] <= m
+    cnt[U(row)] += 1
+    r = rtab_i[U(row * S + sp)]
+    new, ov = update_fixed_magic(qi[U(row)], r, vi[U(sp)], alpha, gamma_fp, fp, magic, bits,
+                                 checked)  # fmt: skip
+    qi[U(row)] = new
+    vi[U(s)], p_new = greedy_after(qi, base, A, p)
+    pol[U(s)] = p_new
+    return sp, total + r, n_over + ov, p, p_new
+
+
+@njit(cache=True)
+def _start_learner(n, sel_keys, mod_keys, start_th, start_s, init_pol, pol, trk, allowed, track):
+    """A learner's start: its policy, counters and start state; returns (s, selection Weyl sum,
+    model Weyl sum) before the words of step 1."""
+    S = pol.shape[0]
+    pol[:] = init_pol
+    trk[:] = 0
+    for si in range(S if track else 0):
+        trk[si] = allowed[si, pol[si]]
+        trk[S + N_OK] += trk[si]
+    trk[S + BAD_SEEN] = trk[S + N_OK] != S
+    mod_z = mod_keys[n] + GOLDEN_U64  # word 0: the start state
+    s = start_s
+    if start_s < 0:
+        m = np.int64(mix64(mod_z) >> np.uint64(11))
+        s = min(_count_below(start_th, 0, start_th.shape[0], m), S - 1)
+    return s, sel_keys[n], mod_z
+
+
+@njit(cache=True)
+def _record(n, k, total, trk, S, scale, record_every, track, curve_match, curve_reward):
+    """Point ``k`` of learner ``n``'s curves (the rewards as integer sums: exact)."""
+    curve_reward[n, k] = (total - trk[S + WINDOW]) / (record_every * scale)
+    trk[S + WINDOW] = total
+    if track:
+        curve_match[n, k] = trk[S + N_OK] / S
+
+
+@njit(cache=True)
+def _finish(n, total, n_over, trk, S, steps, track, n_ov, r_sum, learned_at, final_ok):
+    n_ov[n], r_sum[n] = n_over, total
+    if track:
+        final_ok[n] = trk[S + N_OK] == S
+        if final_ok[n] and steps > 0:
+            learned_at[n] = trk[S + LAST_BAD] + 1 if trk[S + BAD_SEEN] else 1
+
+
+# The common configuration (fixed point, Q-learning, alpha a function of the step, any
+# exploration) in a loop of its own: run_model with those branches taken, two learners stepped
+# side by side (each step is one long dependency chain; two overlap in the processor), their
+# stream words made a chunk at a time (_fill_words), divisions by a multiplier
+# (division_magic), the policy tracking done only where a policy changes and the rewards summed
+# as integers (equal to run_model's float sums: the caller checks that they stay below 2**53).
+@njit(cache=True, error_model="numpy")
+def run_model_fixed_q(sel_keys, mod_keys, th, start_th, start_s, rtab_i, init_pol, fp, magic,
+                      bits, checked, gamma_fp, alpha_i, e0, e1, steps, allowed, track,
+                      record_every, Qi, V_i, policy, counts, n_ov, r_sum, learned_at, final_ok,
+                      curve_match, curve_reward):  # fmt: skip
+    """:func:`run_model` for ``fixed``, not ``sarsa``, not ``inverse_visits``, with
+    ``magic = division_magic(fp) != 0`` and an even number of learners: the same outputs."""
+    N, S, A = counts.shape[0], counts.shape[1], counts.shape[2]
+    thf, par = th.reshape(-1), (S, A, gamma_fp, fp, magic, bits, checked)
+    codes0, words0 = np.zeros(CHUNK, dtype=np.int64), np.zeros(CHUNK, dtype=np.int64)
+    codes1, words1 = np.zeros(CHUNK, dtype=np.int64), np.zeros(CHUNK, dtype=np.int64)
+    trk0, trk1 = np.zeros(S + 4, dtype=np.int64), np.zeros(S + 4, dtype=np.int64)
+    for n in range(0, N, 2):
+        cnt0, q0, v0, p0 = counts[n].reshape(-1), Qi[n].reshape(-1), V_i[n], policy[n]
+        cnt1, q1, v1, p1 = counts[n + 1].reshape(-1), Qi[n + 1].reshape(-1), V_i[n + 1], policy[n + 1]
+        s0, sel0, mod0 = _start_learner(n, sel_keys, mod_keys, start_th, start_s, init_pol, p0,
+                                        trk0, allowed, track)  # fmt: skip
+        s1, sel1, mod1 = _start_learner(n + 1, sel_keys, mod_keys, start_th, start_s, init_pol,
+                                        p1, trk1, allowed, track)  # fmt: skip
+        total0 = total1 = ov0 = ov1 = 0
+        next_record = record_every if record_every > 0 else -1
+        for t0 in range(1, steps + 1, CHUNK):
+            count = min(CHUNK, steps + 1 - t0)
+            _fill_words(sel0, mod0, codes0, words0, count, e0, e1, A)
+            _fill_words(sel1, mod1, codes1, words1, count, e0, e1, A)
+            advance = np.uint64(count) * GOLDEN_U64
+            sel0, mod0, sel1, mod1 = sel0 + advance, mod0 + advance, sel1 + advance, mod1 + advance
+            for j in range(count):
+                t, al = t0 + j, alpha_i[t0 + j]
+                was0, was1 = s0, s1
+                s0, total0, ov0, before0, after0 = _q_step(s0, codes0[j], words0[j], al, total0,
+                                                           ov0, cnt0, q0, v0, p0, thf, rtab_i,
+                                                           par)  # fmt: skip
+                s1, total1, ov1, before1, after1 = _q_step(s1, codes1[j], words1[j], al, total1,
+                                                           ov1, cnt1, q1, v1, p1, thf, rtab_i,
+                                                           par)  # fmt: skip
+                if track and before0 != after0:
+                    _policy_changed(trk0, S, was0, allowed[was0, after0], t)
+                if track and before1 != after1:
+                    _policy_changed(trk1, S, was1, allowed[was1, after1], t)
+                if t == next_record:
+                    k, next_record = t // record_every - 1, t + record_every
+                    _record(n, k, total0, trk0, S, fp, record_every, track, curve_match,
+                            curve_reward)  # fmt: skip
+                    _record(n + 1, k, total1, trk1, S, fp, record_every, track, curve_match,
+                            curve_reward)  # fmt: skip
+        _finish(n, total0, ov0, trk0, S, steps, track, n_ov, r_sum, learned_at, final_ok)
+        _finish(n + 1, total1, ov1, trk1, S, steps, track, n_ov, r_sum, learned_at, final_ok)

@@ -34,7 +34,7 @@ from nxtsim.analysis import vector_kernel
 from nxtsim.analysis.model import FrequentistModel
 from nxtsim.errors import ModelError
 from nxtsim.learning.fixedpoint import FP_DEFAULT, LONG_BITS, to_fixed
-from nxtsim.learning.kernels import field_threshold, overflow_free
+from nxtsim.learning.kernels import division_magic, field_threshold, overflow_free
 from nxtsim.learning.qlearning import (
     AlphaSchedule,
     Constant,
@@ -154,13 +154,15 @@ def run_vectorised(
     start_state: int | None = None,
     expected: Sequence[frozenset[int]] | None = None,
     record_every: int = 0,
+    specialised: bool = True,
 ) -> VectorResult:
     """Run learners ``ids`` (default ``range(n_learners)``) for ``steps`` steps on ``model``.
 
     Parameters are those of :class:`~nxtsim.learning.qlearning.Learner`. With ``expected`` (sets
     of acceptable 1-based actions per state, e.g. value iteration's ``policy_sets``) it also
     tracks, per learner, ``learned_at_step`` and the final match; with ``record_every`` > 0 it
-    records learning curves every that many steps.
+    records learning curves every that many steps. ``specialised=False`` runs every configuration
+    through the general loop (the specialised one must give the same outputs; the tests check it).
     """
     if ids is None:
         if n_learners is None:
@@ -178,7 +180,8 @@ def run_vectorised(
                     exploration=exploration, arithmetic=arithmetic, fp=fp, bits=bits,
                     initial_policy=initial_policy, algorithm=algorithm, rng=0)  # fmt: skip
     ids_arr = np.asarray(list(ids), dtype=np.int64)
-    return _run(model, ids_arr, seed, probe, int(steps), start_state, expected, int(record_every))
+    return _run(model, ids_arr, seed, probe, int(steps), start_state, expected, int(record_every),
+                bool(specialised))
 
 
 def _alpha_tables(schedule: AlphaSchedule, steps: int, fp: int) -> tuple[np.ndarray, np.ndarray]:
@@ -221,7 +224,7 @@ def _checked(probe: Learner, rtab_i: np.ndarray) -> bool:
     return not overflow_free(r_abs, al_max, probe.gamma_fp, fp, probe.bits)
 
 
-def _run(model, ids, seed, probe: Learner, steps, start_state, expected, record_every):
+def _run(model, ids, seed, probe: Learner, steps, start_state, expected, record_every, specialised):
     """Arrange the inputs of the compiled loop, run it, and wrap its outputs. The loop takes the
     learners ``LANES`` at a time: up to ``LANES - 1`` copies of the last one pad them, and their
     rows are dropped."""
@@ -241,15 +244,28 @@ def _run(model, ids, seed, probe: Learner, steps, start_state, expected, record_
     K = steps // record_every if record_every > 0 else 0
     out = _outputs(N, S, A, fixed, K)
     ex = probe.exploration
-    vector_kernel.run_model(
-        stream_keys(seed, ids, SELECTION), stream_keys(seed, ids, MODEL), th, start_th,
-        -1 if start_state is None else int(start_state) - 1, rtab_i, rmean,
-        np.asarray(probe.initial_policy, dtype=np.int64) - 1, fixed, fp, probe.bits,
-        _checked(probe, rtab_i),
-        probe.gamma_fp, probe.gamma, isinstance(probe.alpha_schedule, InverseVisits), alpha_i,
-        alpha_f, field_threshold(ex.epsilon), field_threshold(ex.least_explored),
-        probe.algorithm == "sarsa", steps, allowed, expected is not None, record_every, **out,
-    )  # fmt: skip
+    magic = np.uint64(division_magic(fp))
+    inverse_visits = isinstance(probe.alpha_schedule, InverseVisits)
+    sarsa = probe.algorithm == "sarsa"
+    start_s = -1 if start_state is None else int(start_state) - 1
+    init_pol = np.asarray(probe.initial_policy, dtype=np.int64) - 1
+    keys = stream_keys(seed, ids, SELECTION), stream_keys(seed, ids, MODEL)
+    e0, e1 = field_threshold(ex.epsilon), field_threshold(ex.least_explored)
+    checked = fixed and _checked(probe, rtab_i)
+    exact_sums = steps * (int(np.abs(rtab_i).max()) if fixed else 0) < 2**53  # integer sums ok
+    if specialised and fixed and not sarsa and not inverse_visits and magic != 0 and exact_sums:
+        # the common configuration has a loop of its own (the same outputs, faster)
+        vector_kernel.run_model_fixed_q(
+            *keys, th, start_th, start_s, rtab_i, init_pol, fp, magic, probe.bits, checked,
+            probe.gamma_fp, alpha_i, e0, e1, steps, allowed, expected is not None, record_every,
+            **{k: v for k, v in out.items() if k not in ("Qf", "V_f")},
+        )  # fmt: skip
+    else:
+        vector_kernel.run_model(
+            *keys, th, start_th, start_s, rtab_i, rmean, init_pol, fixed, fp, probe.bits,
+            checked, probe.gamma_fp, probe.gamma, inverse_visits, alpha_i, alpha_f, e0, e1, sarsa,
+            steps, allowed, expected is not None, record_every, **out,
+        )  # fmt: skip
     out = {k: v[:n_real] if v.shape[0] == N else v for k, v in out.items()}
     res = VectorResult(
         ids=ids[:n_real], arithmetic=probe.arithmetic, fp=fp,
