@@ -24,11 +24,13 @@ from nxtsim.learning.kernels import (
     GOLDEN_U64,
     choose,
     greedy_after,
+    greedy_after_inlined,
     mix64,
     stream_word,
     update_fixed,
     update_fixed_magic,
     update_fixed_unchecked,
+    update_fixed_wrapped,
     update_float,
 )
 
@@ -212,11 +214,12 @@ def _policy_changed(trk, S, s, now_ok, t):
 
 
 @njit(cache=True, inline="always")
-def _q_step(s, code, m, alpha, total, n_over, cnt, qi, vi, pol, thf, rtab_i, par):
+def _q_step(s, code, m, alpha, total, cnt, qi, vi, pol, thf, rtab_i, par):
     """A step of one learner from state ``s`` (see run_model; ``par`` = (S, A, gamma_FP, FP,
-    magic, bits, checked)): returns (s', reward total, overflow count, Policy(s) before, after).
-    Indices are unsigned: numba adds a negative-index fix-up to each signed one. (No branch here
-    writes to an array: numba then keeps a reference count per array and step.)"""
+    magic, bits, checked)): returns (s', reward total, the updated entry of Q, its operands Q and
+    V(s'), the reward, whether all was in range, Policy(s) before and after). Indices are
+    unsigned: numba adds a negative-index fix-up to each signed one. No branch here writes to an
+    array, nor calls: numba would then count references to every array at every step."""
     S, A, gamma_fp, fp, magic, bits, checked = par
     U, base = np.uint64, s * A
     p = pol[U(s)]
@@ -228,13 +231,24 @@ def _q_step(s, code, m, alpha, total, n_over, cnt, qi, vi, pol, thf, rtab_i, par
     for k in range(S - 1):
         sp += thf[U(row * (S - 1) + k)] <= m
     cnt[U(row)] += 1
-    r = rtab_i[U(row * S + sp)]
-    new, ov = update_fixed_magic(qi[U(row)], r, vi[U(sp)], alpha, gamma_fp, fp, magic, bits,
-                                 checked)  # fmt: skip
+    r, q, v = rtab_i[U(row * S + sp)], qi[U(row)], vi[U(sp)]
+    new, in_range = update_fixed_magic(q, r, v, alpha, gamma_fp, fp, magic, bits, checked)
     qi[U(row)] = new
-    vi[U(s)], p_new = greedy_after(qi, base, A, p)
+    vi[U(s)], p_new = greedy_after_inlined(qi, base, A, p)
     pol[U(s)] = p_new
-    return sp, total + r, n_over + ov, p, p_new
+    return sp, total + r, row, q, v, r, in_range, p, p_new
+
+
+@njit(cache=True)
+def _overflowed(qi, vi, pol, s, row, q, v, r, alpha, gamma_fp, fp, bits, p):
+    """Redo a step's update whose operands or intermediates left the range (eq. (10) wrapped
+    term by term), and V(s), Policy(s) after it; returns (overflows, Policy(s))."""
+    new, n_over = update_fixed_wrapped(q, r, v, alpha, gamma_fp, fp, bits)
+    n_actions = qi.shape[0] // vi.shape[0]
+    qi[row] = new
+    vi[s], p_new = greedy_after(qi, s * n_actions, n_actions, p)
+    pol[s] = p_new
+    return n_over, p_new
 
 
 @njit(cache=True)
@@ -308,14 +322,19 @@ def run_model_fixed_q(sel_keys, mod_keys, th, start_th, start_s, rtab_i, init_po
             advance = np.uint64(count) * GOLDEN_U64
             sel0, mod0, sel1, mod1 = sel0 + advance, mod0 + advance, sel1 + advance, mod1 + advance
             for j in range(count):
-                t, al = t0 + j, alpha_i[t0 + j]
-                was0, was1 = s0, s1
-                s0, total0, ov0, before0, after0 = _q_step(s0, codes0[j], words0[j], al, total0,
-                                                           ov0, cnt0, q0, v0, p0, thf, rtab_i,
-                                                           par)  # fmt: skip
-                s1, total1, ov1, before1, after1 = _q_step(s1, codes1[j], words1[j], al, total1,
-                                                           ov1, cnt1, q1, v1, p1, thf, rtab_i,
-                                                           par)  # fmt: skip
+                t, al, was0, was1 = t0 + j, alpha_i[t0 + j], s0, s1
+                s0, total0, row0, qa0, va0, r0, fine0, before0, after0 = _q_step(
+                    s0, codes0[j], words0[j], al, total0, cnt0, q0, v0, p0, thf, rtab_i, par)
+                s1, total1, row1, qa1, va1, r1, fine1, before1, after1 = _q_step(
+                    s1, codes1[j], words1[j], al, total1, cnt1, q1, v1, p1, thf, rtab_i, par)
+                if not fine0:
+                    ov, after0 = _overflowed(q0, v0, p0, was0, row0, qa0, va0, r0, al, gamma_fp,
+                                             fp, bits, before0)  # fmt: skip
+                    ov0 += ov
+                if not fine1:
+                    ov, after1 = _overflowed(q1, v1, p1, was1, row1, qa1, va1, r1, al, gamma_fp,
+                                             fp, bits, before1)  # fmt: skip
+                    ov1 += ov
                 if track and before0 != after0:
                     _policy_changed(trk0, S, was0, allowed[was0, after0], t)
                 if track and before1 != after1:

@@ -17,8 +17,9 @@ and gives the same numbers bit for bit:
   multiply-adds without ``fastmath``, so the roundings are the same);
 * :func:`greedy_after`: V(s) and Policy(s) after Q(s, a) changed (the lowest-numbered max).
 
-The tests run the compiled loops against the scalar learner row by row. The functions are
-inlined into their callers (``inline="always"``): a call per Q-update costs more than the update.
+The tests run the compiled loops against the scalar learner row by row. The pieces of the
+specialised loop of :mod:`nxtsim.analysis.vector_kernel` are inlined into it (``inline="always"``):
+a call per Q-update costs more than the update.
 """
 
 from __future__ import annotations
@@ -45,6 +46,8 @@ __all__ = [
     "update_fixed",
     "update_fixed_unchecked",
     "update_fixed_magic",
+    "update_fixed_wrapped",
+    "greedy_after_inlined",
     "overflow_free",
     "update_float",
     "greedy_after",
@@ -72,13 +75,13 @@ def mix64(z):
     return z ^ (z >> np.uint64(31))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def stream_word(key, k):
     """Word ``k`` (0-based) of the stream ``key``: ``mix64(key + (k + 1) * GOLDEN)``."""
     return mix64(key + np.uint64(k + 1) * GOLDEN_U64)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def choose(w, greedy, counts, base, e_explore, e_least, n_actions):
     """(0-based action, kind) of the selection word ``w`` (see the module doc); the state's
     exploration counts are ``counts[base : base + n_actions]`` (flat arrays: a view per call
@@ -95,7 +98,7 @@ def choose(w, greedy, counts, base, e_explore, e_least, n_actions):
     return (uniform if explore else greedy), np.int64(explore)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _wrap(x, half, mask):
     return ((x + half) & mask) - half
 
@@ -125,7 +128,7 @@ def _mul_high(typingctx, a, b):
     return types.uint64(types.uint64, types.uint64), codegen
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _cdiv(x, d):
     """Division by a positive ``d`` truncating toward zero. The paper's scale is a constant here,
     so that the compiler turns its division into a multiplication (the rest divide for real);
@@ -159,12 +162,12 @@ def _all_in_range(bits, q, r, v, alpha, gamma, one_minus, t1, g, t2, p, total):
     return (spread >> bits) == 0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def update_fixed(q, r, v, alpha, gamma, fp, bits):
     """Eq. (10) on int64 operands; returns (new Q, overflowed intermediates), as
     :func:`~nxtsim.learning.fixedpoint.q_update_fixed`: when every operand and intermediate is in
     the ``bits``-bit range the exact values are the result; otherwise
-    :func:`_update_fixed_wrapped` takes it term by term."""
+    :func:`update_fixed_wrapped` takes it term by term."""
     one_minus = fp - alpha
     t1 = one_minus * q
     g = gamma * v
@@ -173,7 +176,7 @@ def update_fixed(q, r, v, alpha, gamma, fp, bits):
     total = _cdiv(t1, fp) + _cdiv(p, fp)
     if _all_in_range(bits, q, r, v, alpha, gamma, one_minus, t1, g, t2, p, total):
         return total, 0
-    return _update_fixed_wrapped(q, r, v, alpha, gamma, fp, bits)
+    return update_fixed_wrapped(q, r, v, alpha, gamma, fp, bits)
 
 
 @njit(cache=True, inline="always")
@@ -187,13 +190,12 @@ def update_fixed_magic(q, r, v, alpha, gamma, fp, magic, bits, checked):
     t2 = r + _cdiv_magic(g, magic)
     p = alpha * t2
     total = _cdiv_magic(t1, magic) + _cdiv_magic(p, magic)
-    if not checked or _all_in_range(bits, q, r, v, alpha, gamma, one_minus, t1, g, t2, p, total):
-        return total, 0
-    return _update_fixed_wrapped(q, r, v, alpha, gamma, fp, bits)
+    return total, not checked or _all_in_range(bits, q, r, v, alpha, gamma, one_minus, t1, g, t2,
+                                               p, total)  # fmt: skip
 
 
-@njit(cache=True, inline="always")
-def _update_fixed_wrapped(q, r, v, alpha, gamma, fp, bits):
+@njit(cache=True)
+def update_fixed_wrapped(q, r, v, alpha, gamma, fp, bits):
     """Eq. (10) as :func:`~nxtsim.learning.fixedpoint.q_update_fixed_terms`: the operands are
     first wrapped to ``bits`` bits (uncounted), then each of the nine intermediates is, and
     counted when its exact value left the range."""
@@ -232,7 +234,7 @@ def _update_fixed_wrapped(q, r, v, alpha, gamma, fp, bits):
     return new, n
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def update_fixed_unchecked(q, r, v, alpha, gamma, fp):
     """Eq. (10) where no intermediate can leave the range (the a priori bound of
     :func:`overflow_free` holds for the whole run): the exact values are the brick's."""
@@ -252,13 +254,13 @@ def overflow_free(r_abs_max: int, alpha_fp_max: int, gamma_fp: int, fp: int, bit
     return fp * (r_abs_max + bound) <= (1 << (bits - 1)) - 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def update_float(q, r, v, alpha, gamma):
     """Eq. (9): ``(1 - alpha) * Q + alpha * (R + gamma * V(s'))``."""
     return (1.0 - alpha) * q + alpha * (r + gamma * v)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def greedy_after(q, base, n_actions, policy_s):
     """(V(s), Policy(s)) after an entry of Q(s, .) = ``q[base : base + n_actions]`` changed:
     Policy(s) stays while it attains the row's max, else becomes the lowest-numbered max. (The
@@ -275,3 +277,7 @@ def greedy_after(q, base, n_actions, policy_s):
         if q[U(base + j)] == best:
             return best, j
     return best, policy_s
+
+
+#: :func:`greedy_after` compiled into its caller
+greedy_after_inlined = njit(cache=True, inline="always")(greedy_after.py_func)
