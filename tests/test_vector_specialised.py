@@ -7,6 +7,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from nxtsim.analysis import vector_kernel
 from nxtsim.analysis.examples import random_model
 from nxtsim.analysis.model import value_iteration
 from nxtsim.analysis.vectorised import run_vectorised, simulate_scalar
@@ -102,3 +103,19 @@ def test_specialised_loop_counts_overflows_as_the_scalar_learner():
         ln = simulate_scalar(model, 500, seed=8, i=n, **kw)
         assert res.overflow_count[n] == len(ln.overflow_events)
         assert np.array_equal(res.q_raw[n], ln.q_raw) and np.array_equal(res.policy[n], ln.policy)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 9), st.integers(1, 4), st.integers(0, 10**6),
+       st.lists(st.integers(0, 2**53 - 1), max_size=40))  # fmt: skip
+def test_bucket_table_gives_the_threshold_counts(n_states, n_actions, seed, draws):
+    model = random_model(n_states, n_actions, seed=seed % 1000)
+    cum = np.cumsum(model.T, axis=2).reshape(n_states * n_actions, n_states)[:, : n_states - 1]
+    th = vector_kernel.thresholds(cum)
+    table, shift = vector_kernel.bucket_table(th)
+    assert table.shape[1] == 1 << (53 - shift) and (table >= 0).mean() > 0.9
+    edges = [x + d for x in th.reshape(-1).tolist() for d in (-1, 0, 1) if 0 <= x + d < 2**53]
+    for row in range(th.shape[0]):
+        for m in draws + edges + [0, 2**53 - 1, (1 << shift) - 1, 1 << shift]:
+            entry = table[row, m >> shift]
+            assert entry == -1 or entry == int((th[row] <= m).sum())

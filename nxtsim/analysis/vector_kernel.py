@@ -34,7 +34,7 @@ from nxtsim.learning.kernels import (
     update_float,
 )
 
-__all__ = ["U53", "LANES", "CHUNK", "thresholds", "run_model", "run_model_fixed_q"]
+__all__ = ["U53", "LANES", "CHUNK", "thresholds", "bucket_table", "run_model", "run_model_fixed_q"]
 
 U53 = float(1 << 53)  # the scale of a model word's uniform
 
@@ -42,6 +42,28 @@ U53 = float(1 << 53)  # the scale of a model word's uniform
 def thresholds(cum: np.ndarray) -> np.ndarray:
     """``ceil(c * 2**53)`` of cumulative probabilities (scaling by 2**53 is exact), int64."""
     return np.ceil(np.asarray(cum, dtype=np.float64) * U53).astype(np.int64)
+
+
+BUCKET_BITS = 8  # a model row's uniform split into 2**8 buckets (see bucket_table)
+TABLE_LIMIT = 1 << 19  # entries of a bucket table at most (2 MB), else one bucket per row
+
+
+def bucket_table(th: np.ndarray) -> tuple[np.ndarray, int]:
+    """(table, shift) for thresholds ``th`` (rows of S - 1): ``table[row, m >> shift]`` is the
+    number of the row's thresholds <= ``m`` for every 53-bit ``m`` of the bucket, or -1 where a
+    threshold falls inside the bucket (then the thresholds are counted). A model step thus
+    reads one entry instead of S - 1 thresholds, but for about (S - 1) / 256 of the draws."""
+    rows = th.shape[0]
+    bits = BUCKET_BITS if rows << BUCKET_BITS <= TABLE_LIMIT else 0
+    shift = 53 - bits
+    lo = np.arange(1 << bits, dtype=np.int64) << shift
+    hi = lo + ((1 << shift) - 1)
+    table = np.empty((rows, 1 << bits), dtype=np.int32)
+    for row in range(rows):
+        below_lo = (th[row][None, :] <= lo[:, None]).sum(axis=1)
+        below_hi = (th[row][None, :] <= hi[:, None]).sum(axis=1)
+        table[row] = np.where(below_lo == below_hi, below_lo, -1)
+    return table, shift
 
 
 @njit(cache=True)
@@ -214,7 +236,7 @@ def _policy_changed(trk, S, s, now_ok, t):
 
 
 @njit(cache=True, inline="always")
-def _q_step(s, code, m, alpha, total, cnt, qi, vi, pol, thf, rtab_i, par):
+def _q_step(s, code, m, alpha, total, cnt, qi, vi, pol, thf, buckets, shift, rtab_i, par):
     """A step of one learner from state ``s`` (see run_model; ``par`` = (S, A, gamma_FP, FP,
     magic, bits, checked)): returns (s', reward total, the updated entry of Q, its operands Q and
     V(s'), the reward, whether all was in range, Policy(s) before and after). Indices are
@@ -227,9 +249,11 @@ def _q_step(s, code, m, alpha, total, cnt, qi, vi, pol, thf, rtab_i, par):
     if code == LEAST:
         a = _least_explored(cnt, base, A)
     row = base + a
-    sp = 0
-    for k in range(S - 1):
-        sp += thf[U(row * (S - 1) + k)] <= m
+    sp = np.int64(buckets[U(row), U(m >> shift)])
+    if sp < 0:  # a threshold inside the bucket: count them
+        sp = 0
+        for k in range(S - 1):
+            sp += thf[U(row * (S - 1) + k)] <= m
     cnt[U(row)] += 1
     r, q, v = rtab_i[U(row * S + sp)], qi[U(row)], vi[U(sp)]
     new, in_range = update_fixed_magic(q, r, v, alpha, gamma_fp, fp, magic, bits, checked)
@@ -295,8 +319,8 @@ def _finish(n, total, n_over, trk, S, steps, track, n_ov, r_sum, learned_at, fin
 # (division_magic), the policy tracking done only where a policy changes and the rewards summed
 # as integers (equal to run_model's float sums: the caller checks that they stay below 2**53).
 @njit(cache=True, error_model="numpy")
-def run_model_fixed_q(sel_keys, mod_keys, th, start_th, start_s, rtab_i, init_pol, fp, magic,
-                      bits, checked, gamma_fp, alpha_i, e0, e1, steps, allowed, track,
+def run_model_fixed_q(sel_keys, mod_keys, th, buckets, shift, start_th, start_s, rtab_i, init_pol,
+                      fp, magic, bits, checked, gamma_fp, alpha_i, e0, e1, steps, allowed, track,
                       record_every, Qi, V_i, policy, counts, n_ov, r_sum, learned_at, final_ok,
                       curve_match, curve_reward):  # fmt: skip
     """:func:`run_model` for ``fixed``, not ``sarsa``, not ``inverse_visits``, with
@@ -322,11 +346,11 @@ def run_model_fixed_q(sel_keys, mod_keys, th, start_th, start_s, rtab_i, init_po
             advance = np.uint64(count) * GOLDEN_U64
             sel0, mod0, sel1, mod1 = sel0 + advance, mod0 + advance, sel1 + advance, mod1 + advance
             for j in range(count):
-                t, al, was0, was1 = t0 + j, alpha_i[t0 + j], s0, s1
+                t, al, was0, was1 = t0 + j, alpha_i[np.uint64(t0 + j)], s0, s1
                 s0, total0, row0, qa0, va0, r0, fine0, before0, after0 = _q_step(
-                    s0, codes0[j], words0[j], al, total0, cnt0, q0, v0, p0, thf, rtab_i, par)
+                    s0, codes0[j], words0[j], al, total0, cnt0, q0, v0, p0, thf, buckets, shift, rtab_i, par)
                 s1, total1, row1, qa1, va1, r1, fine1, before1, after1 = _q_step(
-                    s1, codes1[j], words1[j], al, total1, cnt1, q1, v1, p1, thf, rtab_i, par)
+                    s1, codes1[j], words1[j], al, total1, cnt1, q1, v1, p1, thf, buckets, shift, rtab_i, par)
                 if not fine0:
                     ov, after0 = _overflowed(q0, v0, p0, was0, row0, qa0, va0, r0, al, gamma_fp,
                                              fp, bits, before0)  # fmt: skip

@@ -256,7 +256,7 @@ def _run(model, ids, seed, probe: Learner, steps, start_state, expected, record_
     if specialised and fixed and not sarsa and not inverse_visits and magic != 0 and exact_sums:
         # the common configuration has a loop of its own (the same outputs, faster)
         vector_kernel.run_model_fixed_q(
-            *keys, th, start_th, start_s, rtab_i, init_pol, fp, magic, probe.bits, checked,
+            *keys, th, *vector_kernel.bucket_table(th), start_th, start_s, rtab_i, init_pol, fp, magic, probe.bits, checked,
             probe.gamma_fp, alpha_i, e0, e1, steps, allowed, expected is not None, record_every,
             **{k: v for k, v in out.items() if k not in ("Qf", "V_f")},
         )  # fmt: skip
