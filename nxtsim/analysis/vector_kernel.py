@@ -11,6 +11,12 @@ Learner by learner (its Q-table stays in the cache), step by step, :func:`run_mo
   ``ceil(c * 2**53) <= m`` against thresholds computed once;
 * the update is eq. (10) with every overflowed intermediate counted, or eq. (9);
 * the policy tracking of ``learned_at_step`` and the learning curves are per learner too.
+
+:func:`run_model_fixed_q` is the same loop for the common configuration (fixed point,
+Q-learning, alpha a function of the step), written for speed: two learners side by side, their
+stream words made a chunk at a time, each division a proven-equal multiplication, s' read from a
+bucket table; it gives the same outputs bit for bit (the tests run both on random
+configurations). Both are compiled once and cached.
 """
 
 from __future__ import annotations
@@ -236,13 +242,14 @@ def _policy_changed(trk, S, s, now_ok, t):
 
 
 @njit(cache=True, inline="always")
-def _q_step(s, code, m, alpha, total, cnt, qi, vi, pol, thf, buckets, shift, rtab_i, par):
+def _q_step(s, code, m, alpha, total, cnt, qi, vi, pol, thf, buckets, rtab_i, par):
     """A step of one learner from state ``s`` (see run_model; ``par`` = (S, A, gamma_FP, FP,
-    magic, bits, checked)): returns (s', reward total, the updated entry of Q, its operands Q and
-    V(s'), the reward, whether all was in range, Policy(s) before and after). Indices are
-    unsigned: numba adds a negative-index fix-up to each signed one. No branch here writes to an
-    array, nor calls: numba would then count references to every array at every step."""
-    S, A, gamma_fp, fp, magic, bits, checked = par
+    magic, bits, checked, bucket shift)): returns (s', reward total, the updated entry of Q,
+    its operands Q and V(s'), the reward, whether all was in range, Policy(s) before and after).
+    Indices are unsigned: numba adds a negative-index fix-up to each signed one. No branch here
+    writes to an array, nor calls: numba would then count references to every array at every
+    step (a tenth of the speed)."""
+    S, A, gamma_fp, fp, magic, bits, checked, shift = par
     U, base = np.uint64, s * A
     p = pol[U(s)]
     a = code if code >= 0 else p
@@ -326,13 +333,14 @@ def run_model_fixed_q(sel_keys, mod_keys, th, buckets, shift, start_th, start_s,
     """:func:`run_model` for ``fixed``, not ``sarsa``, not ``inverse_visits``, with
     ``magic = division_magic(fp) != 0`` and an even number of learners: the same outputs."""
     N, S, A = counts.shape[0], counts.shape[1], counts.shape[2]
-    thf, par = th.reshape(-1), (S, A, gamma_fp, fp, magic, bits, checked)
+    thf, par = th.reshape(-1), (S, A, gamma_fp, fp, magic, bits, checked, shift)
     codes0, words0 = np.zeros(CHUNK, dtype=np.int64), np.zeros(CHUNK, dtype=np.int64)
     codes1, words1 = np.zeros(CHUNK, dtype=np.int64), np.zeros(CHUNK, dtype=np.int64)
     trk0, trk1 = np.zeros(S + 4, dtype=np.int64), np.zeros(S + 4, dtype=np.int64)
     for n in range(0, N, 2):
         cnt0, q0, v0, p0 = counts[n].reshape(-1), Qi[n].reshape(-1), V_i[n], policy[n]
-        cnt1, q1, v1, p1 = counts[n + 1].reshape(-1), Qi[n + 1].reshape(-1), V_i[n + 1], policy[n + 1]
+        cnt1, q1, v1, p1 = (counts[n + 1].reshape(-1), Qi[n + 1].reshape(-1), V_i[n + 1],
+                            policy[n + 1])  # fmt: skip
         s0, sel0, mod0 = _start_learner(n, sel_keys, mod_keys, start_th, start_s, init_pol, p0,
                                         trk0, allowed, track)  # fmt: skip
         s1, sel1, mod1 = _start_learner(n + 1, sel_keys, mod_keys, start_th, start_s, init_pol,
@@ -348,9 +356,11 @@ def run_model_fixed_q(sel_keys, mod_keys, th, buckets, shift, start_th, start_s,
             for j in range(count):
                 t, al, was0, was1 = t0 + j, alpha_i[np.uint64(t0 + j)], s0, s1
                 s0, total0, row0, qa0, va0, r0, fine0, before0, after0 = _q_step(
-                    s0, codes0[j], words0[j], al, total0, cnt0, q0, v0, p0, thf, buckets, shift, rtab_i, par)
+                    s0, codes0[j], words0[j], al, total0, cnt0, q0, v0, p0, thf, buckets, rtab_i,
+                    par)  # fmt: skip
                 s1, total1, row1, qa1, va1, r1, fine1, before1, after1 = _q_step(
-                    s1, codes1[j], words1[j], al, total1, cnt1, q1, v1, p1, thf, buckets, shift, rtab_i, par)
+                    s1, codes1[j], words1[j], al, total1, cnt1, q1, v1, p1, thf, buckets, rtab_i,
+                    par)  # fmt: skip
                 if not fine0:
                     ov, after0 = _overflowed(q0, v0, p0, was0, row0, qa0, va0, r0, al, gamma_fp,
                                              fp, bits, before0)  # fmt: skip

@@ -20,7 +20,11 @@ sampled), converted with :func:`~nxtsim.learning.fixedpoint.to_fixed` in fixed p
 
 **Speed.** The loop over learners and steps is compiled by numba
 (:func:`nxtsim.analysis.vector_kernel.run_model`): a learner's tables stay in the cache and every
-word of its streams is computed where it is used, so a Q-update costs a few nanoseconds.
+word of its streams is computed where it is used, so a Q-update costs a few nanoseconds. Fixed-point
+Q-learning with alpha a function of the step (the common configuration, and ``nxtsim bench``'s
+``model_q_updates_per_s``) runs in a loop of its own,
+:func:`~nxtsim.analysis.vector_kernel.run_model_fixed_q`, about twice as fast, with the same
+outputs bit for bit (``specialised=False`` runs everything through the general loop).
 """
 
 from __future__ import annotations
@@ -256,8 +260,9 @@ def _run(model, ids, seed, probe: Learner, steps, start_state, expected, record_
     if specialised and fixed and not sarsa and not inverse_visits and magic != 0 and exact_sums:
         # the common configuration has a loop of its own (the same outputs, faster)
         vector_kernel.run_model_fixed_q(
-            *keys, th, *vector_kernel.bucket_table(th), start_th, start_s, rtab_i, init_pol, fp, magic, probe.bits, checked,
-            probe.gamma_fp, alpha_i, e0, e1, steps, allowed, expected is not None, record_every,
+            *keys, th, *vector_kernel.bucket_table(th), start_th, start_s, rtab_i, init_pol, fp,
+            magic, probe.bits, checked, probe.gamma_fp, alpha_i, e0, e1, steps, allowed,
+            expected is not None, record_every,
             **{k: v for k, v in out.items() if k not in ("Qf", "V_f")},
         )  # fmt: skip
     else:
