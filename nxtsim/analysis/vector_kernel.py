@@ -325,6 +325,7 @@ def _finish(n, total, n_over, trk, S, steps, track, n_ov, r_sum, learned_at, fin
 # stream words made a chunk at a time (_fill_words), divisions by a multiplier
 # (division_magic), the policy tracking done only where a policy changes and the rewards summed
 # as integers (equal to run_model's float sums: the caller checks that they stay below 2**53).
+# error_model "numpy": no ZeroDivisionError path in the loop (the caller's divisors are >= 1)
 @njit(cache=True, error_model="numpy")
 def run_model_fixed_q(sel_keys, mod_keys, th, buckets, shift, start_th, start_s, rtab_i, init_pol,
                       fp, magic, bits, checked, gamma_fp, alpha_i, e0, e1, steps, allowed, track,

@@ -181,9 +181,12 @@ def update_fixed(q, r, v, alpha, gamma, fp, bits):
 
 @njit(cache=True, inline="always")
 def update_fixed_magic(q, r, v, alpha, gamma, fp, magic, bits, checked):
-    """:func:`update_fixed` (``checked``) or :func:`update_fixed_unchecked` with every division
-    by the multiplier ``magic = division_magic(fp) != 0``: the same results, as every division
-    whose result is used has a dividend below ``2**32`` (``bits <= 32``)."""
+    """Eq. (10) with every division by the multiplier ``magic = division_magic(fp) != 0``:
+    (new Q, in range). Unless ``checked`` (the run is :func:`overflow_free`), or while every
+    operand and intermediate is in the ``bits``-bit range, ``in range`` is True and the new Q is
+    :func:`update_fixed`'s: each division then has a dividend below ``2**32`` (``bits <= 32``).
+    Otherwise the caller takes :func:`update_fixed_wrapped`'s result (a call on that rare path
+    keeps the caller's loop small and quick to compile)."""
     one_minus = fp - alpha
     t1 = one_minus * q
     g = gamma * v
