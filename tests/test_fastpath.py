@@ -1,4 +1,10 @@
-"""The free-space fast path against Chipmunk (real pymunk): the same motion, the same encoders."""
+"""The free-space fast path against Chipmunk (real pymunk): the same motion, the same encoders.
+
+In free space the compiled replica of Chipmunk's step gives the same numbers to the bit, slip
+transients included, so the two paths are compared for equality there; where the robot touches a
+wall, Chipmunk's own broad-phase history (which the replica does not step) may reorder contacts
+in the last bits, so there the bounds of the issue hold (0.1 mm, 0.05 degrees).
+"""
 
 import math
 
@@ -9,7 +15,8 @@ import nxtsim
 from nxtsim import OUT_B, OUT_BC, OUT_C, S2, S3
 from nxtsim.arena.geometry import point_in_polygon, point_segment_distance, polygon_distance
 from nxtsim.arena.model import Arena
-from nxtsim.sim.freespace import Clearance
+from nxtsim.sim.chipmunk_state import J_ACC, J_MAX_FORCE, joint_words, layout_ok
+from nxtsim.sim.freespace import Clearance, outline_samples
 from nxtsim.sim.world import WALL_RADIUS_CM
 
 POSITION_CM = 0.01  # 0.1 mm
@@ -47,6 +54,7 @@ def trace(fast, arena, start, steps, seed=3, ms=(250, 10)):
 
 
 def assert_same_motion(fast, ref):
+    """Within the issue's bounds; encoders and bumpers exactly."""
     d = fast - ref
     heading = (d[:, 2] + 180.0) % 360.0 - 180.0
     assert np.hypot(d[:, 0], d[:, 1]).max() < POSITION_CM
@@ -59,30 +67,128 @@ def test_free_space_agrees_with_chipmunk(ms):
     arena = Arena.box(3000, 3000)
     fast, free = trace(True, arena, (1500, 1500, 30.0), 300, ms=ms)
     ref, none = trace(False, arena, (1500, 1500, 30.0), 300, ms=ms)
-    assert none == 0 and free > 0.25 * 300 * 5  # it did run the fast path
-    assert_same_motion(fast, ref)
+    assert none == 0 and free > 0.9 * 300 * sum(ms) / 50  # nearly every tick ran free
+    assert (fast == ref).all()  # bit for bit, whatever the slip
 
 
-def test_driving_into_a_wall_hands_over_to_chipmunk():
-    """Straight at a wall from afar: the fast path, then Chipmunk, then the same contact."""
+def test_the_chipmunk_layout_is_the_one_the_fast_path_reads():
+    assert layout_ok()
+    sim = nxtsim.Simulation(arena=Arena.box(3000, 3000), seed=0)
+    assert sim.world._solver is not None
 
-    def run(fast):
-        sim = nxtsim.Simulation(arena=Arena.box(300, 300), seed=0)
-        sim.world.fast_path = fast
-        sim.place_robot(150, 150, 90.0)
-        b = sim.brick
-        b.on_fwd(OUT_BC, 80)
-        rows = []
-        for _ in range(24):
-            b.wait(250)
+
+def slip_trace(fast, arena, start, program):
+    """Full-power starts, stops and reversals: (pose, encoders) after every 50 ms, and whether a
+    wheel joint's accumulated impulse reached its limit (the wheel slipped)."""
+    sim = nxtsim.Simulation(arena=arena, seed=1)
+    sim.world.fast_path = fast
+    sim.place_robot(*start)
+    b, world = sim.brick, sim.world
+    rows, slipped = [], False
+    for action, port, ms in program:
+        if action == "off":
+            b.off(port)
+        elif action == "coast":
+            b.coast(port)
+        else:
+            (b.on_fwd if action == "fwd" else b.on_rev)(port, 100)
+        for _ in range(ms // 50):
+            b.wait(50)
             rows.append((*sim.robot_pose(), b.motor_rotation_count(OUT_C),
-                         b.motor_rotation_count(OUT_B), b.sensor(S3), b.sensor(S2)))  # fmt: skip
-        return np.array(rows), sim.world.free_ticks
+                         b.motor_rotation_count(OUT_B)))  # fmt: skip
+            for joint in world.wheel_joints:
+                words = joint_words(joint._constraint)
+                limit = words[J_MAX_FORCE] * sim.spec.substep_ms / 1000.0
+                slipped |= bool(math.hypot(*words[J_ACC : J_ACC + 2]) >= limit * (1 - 1e-12))
+    return np.array(rows), world.free_ticks, slipped
 
-    fast, free = run(True)
-    ref, _ = run(False)
-    assert free > 0 and fast[-1, 5] == fast[-1, 6] == 1  # it ran free, then pressed the wall
-    assert_same_motion(fast, ref)
+
+PROGRAM = [("fwd", OUT_BC, 500), ("rev", OUT_BC, 500), ("off", OUT_BC, 300),
+           ("fwd", OUT_B, 400), ("rev", OUT_C, 400), ("fwd", OUT_BC, 300), ("coast", OUT_BC, 400),
+           ("rev", OUT_BC, 250), ("fwd", OUT_BC, 250)] * 3  # fmt: skip
+
+
+def test_slip_transients_at_full_power_agree_bit_for_bit():
+    arena = Arena.box(3000, 3000)
+    fast, free, slipped = slip_trace(True, arena, (1500, 1500, 10.0), PROGRAM)
+    ref, none, ref_slipped = slip_trace(False, arena, (1500, 1500, 10.0), PROGRAM)
+    assert slipped and ref_slipped  # the reversals made the wheels slip
+    assert none == 0 and free == len(fast)  # every tick ran free
+    assert (fast == ref).all()
+
+
+def test_spinning_in_a_corner_near_the_walls_runs_free_and_agrees():
+    """Turning on the spot with the axle 2 cm farther from two walls than the robot's farthest
+    corner: the circle about the axle always reaches the walls, the robot's outline never does."""
+    arena = Arena.box(400, 400)
+    world = nxtsim.Simulation(arena=arena, seed=0).world
+    corner, _ = outline_samples(world.robot_shapes)
+    farthest = float(np.max(np.hypot(corner[:, 0], corner[:, 1]) + corner[:, 2]))
+    start = (0.5 + farthest + 2.0, 0.5 + farthest + 2.0, 45.0)  # the walls' faces at 0.5 cm
+    program = [("fwd", OUT_B, 0), ("rev", OUT_C, 1500), ("off", OUT_BC, 300),
+               ("rev", OUT_B, 0), ("fwd", OUT_C, 1500), ("coast", OUT_BC, 500)] * 2  # fmt: skip
+    fast, free, _ = slip_trace(True, arena, start, program)
+    ref, _, _ = slip_trace(False, arena, start, program)
+    assert free > 0.9 * len(fast)
+    assert (fast == ref).all()
+    assert np.hypot(fast[:, 0] - start[0], fast[:, 1] - start[1]).max() < 2.0  # it stayed put
+
+
+def exact_clearance(p, arena):
+    """The distance (cm) from p to the nearest solid surface, 0 off the floor."""
+    enc, solids = arena.enclosure, arena.solid_polygons()
+    if not point_in_polygon(p, enc) or any(point_in_polygon(p, s) for s in solids):
+        return 0.0
+    walls = min(point_segment_distance(p, enc[i], enc[(i + 1) % len(enc)])
+                for i in range(len(enc))) - WALL_RADIUS_CM  # fmt: skip
+    return min([walls] + [polygon_distance(p, s) for s in solids])
+
+
+def dense_edges(shapes, step=0.02):
+    """(x, y, radius): points every 0.2 mm along every robot shape's edges."""
+    rows = []
+    for shape in shapes:
+        ends = ([(tuple(shape.a), tuple(shape.b))] if hasattr(shape, "a") else
+                [(tuple(v), tuple(w)) for v, w in zip(shape.get_vertices(),
+                 shape.get_vertices()[1:] + shape.get_vertices()[:1], strict=True)])  # fmt: skip
+        for a, b in ends:
+            k = max(1, math.ceil(math.dist(a, b) / step))
+            rows += [(a[0] + (b[0] - a[0]) * i / k, a[1] + (b[1] - a[1]) * i / k, shape.radius)
+                     for i in range(k + 1)]  # fmt: skip
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("name", ["A", "C"])
+def test_the_outline_samples_bound_the_shapes_distance_to_any_solid(name):
+    """Where the samples (each less its keep) are clear by d, every point of every edge (with its
+    radius) is at least d from any solid, corners of the enclosure included."""
+    sim = nxtsim.Simulation(arena=name, seed=0)
+    world, arena = sim.world, sim.arena
+    samples, _ = outline_samples(world.robot_shapes)
+    dense = dense_edges(world.robot_shapes)
+    rng = np.random.default_rng(4)
+    x0, y0, x1, y1 = arena.bounds
+    checked = 0
+    while checked < 20:
+        x, y, h = rng.uniform(x0, x1), rng.uniform(y0, y1), rng.uniform(0, 2 * math.pi)
+        c, s = math.cos(h), math.sin(h)
+
+        def world_of(rows, x=x, y=y, c=c, s=s):
+            return x + c * rows[:, 0] - s * rows[:, 1], y + s * rows[:, 0] + c * rows[:, 1]
+
+        sx, sy = world_of(samples)
+        grid = [world.clearance.at(px, py) for px, py in zip(sx, sy, strict=True)]
+        if not 0.0 < min(grid - samples[:, 2]) < 3.0:  # near a solid, clear of it: what matters
+            continue
+        said = min(exact_clearance((px, py), arena) - keep
+                   for px, py, keep in zip(sx, sy, samples[:, 2], strict=True))  # fmt: skip
+        dx, dy = world_of(dense)
+        grid = np.array([world.clearance.at(px, py) for px, py in zip(dx, dy, strict=True)])
+        grid -= dense[:, 2]
+        for i in np.flatnonzero(grid < said):  # elsewhere exact >= grid (the test below)
+            exact = exact_clearance((dx[i], dy[i]), arena) - dense[i, 2]
+            assert exact >= said - 1e-9, (x, y, h, said, exact)
+        checked += 1
 
 
 @pytest.mark.parametrize("name", ["A", "B", "C"])
@@ -91,16 +197,11 @@ def test_clearance_is_a_lower_bound_of_the_distance_to_any_solid(name):
     grid = Clearance(arena, WALL_RADIUS_CM)
     x0, y0, x1, y1 = arena.bounds
     rng = np.random.default_rng(0)
-    enc = arena.enclosure
-    solids = arena.solid_polygons()
     free_points = 0
     for x, y in zip(rng.uniform(x0 - 5, x1 + 5, 3000), rng.uniform(y0 - 5, y1 + 5, 3000),
                     strict=True):  # fmt: skip
         p = (float(x), float(y))
-        walls = min(point_segment_distance(p, enc[i], enc[(i + 1) % len(enc)])
-                    for i in range(len(enc))) - WALL_RADIUS_CM  # fmt: skip
-        inside = point_in_polygon(p, enc) and not any(point_in_polygon(p, s) for s in solids)
-        exact = min([walls] + [polygon_distance(p, s) for s in solids]) if inside else 0.0
+        exact = exact_clearance(p, arena)
         got = grid.at(*p)
         assert 0.0 <= got <= max(exact, 0.0) + 1e-9, (p, got, exact)
         assert got >= exact - math.sqrt(2) * 1.0 - 1e-9  # within one grid diagonal

@@ -14,7 +14,6 @@ the substep loop (docs/design.md, "Rules").
 
 from __future__ import annotations
 
-import cmath
 import math
 from itertools import repeat
 
@@ -29,9 +28,11 @@ except ImportError:  # pragma: no cover - a pymunk without the cffi module layou
 
 from nxtsim.arena.model import Arena, Pose
 from nxtsim.robot.spec import RobotSpec
+from nxtsim.sim.chipmunk_state import layout_ok
 from nxtsim.sim.devices import Battery, Motor, SensorTable, Ultrasonic
 from nxtsim.sim.devices.base import RngFor
-from nxtsim.sim.freespace import Clearance, FreeSpaceChecks, drive_bounds, free_tick
+from nxtsim.sim.freesolver import FreeSolver
+from nxtsim.sim.freespace import Clearance, outline_samples
 from nxtsim.sim.sensing import WorldSensing
 
 __all__ = ["World", "ROBOT_GROUP"]
@@ -41,24 +42,9 @@ WALL_RADIUS_CM = 0.5  # collision radius of the enclosure's edges
 ROBOT_GROUP = 1  # shape-filter group of the robot's own shapes (the sonar ignores them)
 _CAT_WALL = 0b01
 _CAT_ROBOT = 0b10
-FREE_MARGIN_CM = 1.0  # clearance kept beyond what the robot can reach in a tick, cm
-#: the share of a wheel's friction limit up to which a tick counts as free of slip (the fast path's
-#: closed form assumes none; tests/test_fastpath.py measures the agreement with Chipmunk)
-FREE_GRIP_SHARE = 0.2
 
 
-def _covering_radius(shapes) -> float:
-    """The radius (cm) of the circle about the body's origin that covers convex ``shapes``."""
-    points = []
-    for shape in shapes:
-        if isinstance(shape, pymunk.Segment):
-            points += [(shape.a, shape.radius), (shape.b, shape.radius)]
-        else:
-            points += [(v, shape.radius) for v in shape.get_vertices()]
-    return max(math.hypot(*p) + r for p, r in points)
-
-
-class World(FreeSpaceChecks, WorldSensing):
+class World(WorldSensing):
     """A pymunk space with the arena's solids and one robot; owns simulated time.
 
     ``rng`` is the physics stream (motor and sonar noise); ``rng_for(purpose)`` gives any other
@@ -82,10 +68,17 @@ class World(FreeSpaceChecks, WorldSensing):
         self._substep_s = spec.substep_ms / 1000.0
         self._build_arena(arena)
         self._build_robot(spec)
-        #: advance the chassis in closed form where nothing can touch it (:mod:`.freespace`);
-        #: False steps Chipmunk through every tick (the reference the fast path is tested against)
+        #: run the ticks in which nothing can be touched through the compiled replica of Chipmunk's
+        #: step (:mod:`.freesolver`); False steps Chipmunk through every tick (the reference)
         self.fast_path = True
         self.clearance = Clearance.of(arena, WALL_RADIUS_CM)
+        self._solver: FreeSolver | None = None
+        if _cp is not None and layout_ok():
+            self._solver = FreeSolver(
+                self.space, self.body, self.drive, outline_samples(self.robot_shapes),
+                self.body.center_of_gravity, self.clearance,
+            )  # fmt: skip
+            self._solver.bind_joints(self.wheel_joints, self._caster)
         self._free = False  # the last tick ran in free space: no contacts now
         #: motor ticks run in closed form so far (the rest were stepped by Chipmunk)
         self.free_ticks = 0
@@ -161,13 +154,6 @@ class World(FreeSpaceChecks, WorldSensing):
         # the plunger threshold as the impulse of one substep (kg cm/s); 1 N = 100 kg cm/s^2
         self._touch_impulse = spec.touch_force_n * 100.0 * self._substep_s
         self.robot_shapes = (chassis, arm, *self.bumper_shapes)
-        #: the radius (cm) of the circle about the axle's middle that covers every robot shape
-        self.hull_radius_cm = _covering_radius(self.robot_shapes)
-        self._keep_clear_cm = self.hull_radius_cm + FREE_MARGIN_CM
-        self._cog = complex(cog_x, 0.0)
-        self._lever = abs(cog_x)  # cm, the centre of gravity off the axle
-        self._mass, self._moment = spec.mass_kg, moment
-        self._couple = 1.0 / spec.track_cm  # a torque over the wheels' lever, 1/(2 x half track)
         robot_filter = pymunk.ShapeFilter(group=ROBOT_GROUP, categories=_CAT_ROBOT)
         for s in self.robot_shapes:
             s.friction = spec.wall_friction  # times the wall's 1.0: the bar-wall coefficient
@@ -206,10 +192,9 @@ class World(FreeSpaceChecks, WorldSensing):
             spec.caster_rolling_mu * spec.mass_kg * (1 - spec.axle_load_fraction) * G_CM_S2
         )
         self._caster = caster
-        self._wheel_impulse = wheel_force * self._substep_s  # the most a joint gives a substep
-        self._caster_impulse = caster.max_force * self._substep_s
-        self._grip_limit = FREE_GRIP_SHARE * self._wheel_impulse
         self.space.add(*self.wheel_joints, caster)
+        if getattr(self, "_solver", None) is not None:
+            self._solver.bind_joints(self.wheel_joints, caster)
 
     # ------------------------------------------------------------------ robot pose
     def place_robot(self, pose: Pose) -> None:
@@ -287,20 +272,12 @@ class World(FreeSpaceChecks, WorldSensing):
         """Run ``ms`` ms with the motors' settings fixed.
 
         The battery voltage, the wheels' target speeds and lags are worked out once; each motor
-        tick then runs the exact first-order lag (see :class:`~nxtsim.sim.devices.Motor`) and
-        moves the chassis with the tick's mean wheel speeds: in closed form where nothing can
-        touch it and no wheel slips (:meth:`_free_time_ms`, :meth:`_grips`,
-        :func:`~.freespace.free_tick`), else
-        by laying the drive body on the chassis and stepping pymunk through the substeps the
-        tick covers. The chassis' state is handed over exactly either way.
-
-        One long function on purpose: it is the per-tick hot loop, on local names, with no call
-        per tick that is not physics (docs/design.md, "Rules").
+        tick then runs the exact first-order lag (see :class:`~nxtsim.sim.devices.Motor`), which
+        gives the tick's mean wheel speeds, and :meth:`_move` moves the chassis through the ticks.
         """
         spec = self.spec
         tick_ms = spec.motor_tick_ms
         sub_ms = spec.substep_ms
-        sub_s = self._substep_s
         left, right, battery = self.left_motor, self.right_motor, self.battery
         current = battery.current_a((left, right))
         volts = battery.supply(current)
@@ -310,37 +287,12 @@ class World(FreeSpaceChecks, WorldSensing):
         ang_l, ang_r = left.angle_deg, right.angle_deg
         to_cm = self._deg_to_cm
         half_track_inv = 1.0 / spec.track_cm
-        exp, cos, sin = math.exp, math.cos, math.sin
-        fast = _cp is not None
-        if fast:
-            c_space, c_body, c_drive = self._c_space, self._c_body, self._c_drive
-            c_step = _cp.cpSpaceStep
-            get_pos, get_angle = _cp.cpBodyGetPosition, _cp.cpBodyGetAngle
-            set_pos, set_angle = _cp.cpBodySetPosition, _cp.cpBodySetAngle
-            set_vel, set_avel = _cp.cpBodySetVelocity, _cp.cpBodySetAngularVelocity
-        free_state = None  # (cog, angle, velocity, angular velocity) while the chassis runs free
-        cog = self._cog
+        exp = math.exp
+        speeds, spins, counts, starts = [], [], [], []
         t = self.time_ms
-        free_until = check_at = -math.inf  # the fast path's budget (ms), and when to check it
-        if fast and self.fast_path:
-            pos = get_pos(c_body)  # near a solid (most steps of a small arena) this is all
-            if self.clearance.at(pos.x, pos.y) > self._keep_clear_cm:
-                check_at = t
-        if check_at == t:
-            fastest, fastest_spin = drive_bounds(
-                (sl, tgt_l, tau_l), (sr, tgt_r, tau_r), to_cm, spec.track_cm
-            )
-        else:
-            check_at = math.inf
         physics_ms = self._physics_ms
         end = t + ms
         while t < end - 1e-9:
-            if t >= check_at:  # how long from now no shape can reach a solid
-                budget = self._free_time_ms(fastest, fastest_spin, free_state)
-                free_until = t + max(budget, 0.0)
-                # checked again when the budget runs out; near a solid, in the next run (each
-                # check costs more than a Chipmunk tick saves)
-                check_at = free_until if budget > 0.0 else math.inf
             dt = min(tick_ms - t % tick_ms, end - t)
             dl, dr = exp(-dt / tau_l), exp(-dt / tau_r)
             mean_l = tgt_l + (sl - tgt_l) * tau_l / dt * (1.0 - dl)
@@ -349,41 +301,74 @@ class World(FreeSpaceChecks, WorldSensing):
             sr = tgt_r + (sr - tgt_r) * dr
             ang_l += mean_l * dt * 0.001
             ang_r += mean_r * dt * 0.001
-            v = 0.5 * (mean_l + mean_r) * to_cm
-            omega = (mean_r - mean_l) * to_cm * half_track_inv
+            starts.append(t)
+            speeds.append(0.5 * (mean_l + mean_r) * to_cm)
+            spins.append((mean_r - mean_l) * to_cm * half_track_inv)
             t += dt
             n = int((t - physics_ms) / sub_ms + 1e-9)  # the substeps this tick covers
             physics_ms += n * sub_ms
-            if t <= free_until:
-                state = free_state or self._chassis_state()
-                if self._grips(state, v, omega):
-                    g, a, vel, w = state
-                    free_state = free_tick(
-                        g, a, vel, w, v * cmath.exp(1j * a), omega, cog, n, sub_s
-                    )
-                    self.free_ticks += 1
-                    continue
-            if free_state is not None:  # hand over to Chipmunk
-                self._set_chassis_state(free_state)
-                free_state = None
-            if fast:
-                pos = get_pos(c_body)
-                angle = get_angle(c_body)
-                set_pos(c_drive, (pos.x, pos.y))
-                set_angle(c_drive, angle)
-                set_vel(c_drive, (v * cos(angle), v * sin(angle)))
-                set_avel(c_drive, omega)
-                for _ in repeat(None, n):
-                    c_step(c_space, sub_s)  # no post-step callbacks are ever registered here
-            else:  # pragma: no cover - a pymunk without the cffi layout
-                self._sync_drive(mean_l * to_cm, mean_r * to_cm)
-                for _ in range(n):
-                    self.space.step(sub_s)
-        if free_state is not None:
-            self._set_chassis_state(free_state)
-        self._free = free_state is not None
+            counts.append(n)
+        self._move(speeds, spins, counts, starts)
         left.speed_dps, right.speed_dps = sl, sr
         left.angle_deg, right.angle_deg = ang_l, ang_r
         battery.drain(current, ms)
         self.time_ms = t
         self._physics_ms = physics_ms
+
+    def _move(self, speeds: list, spins: list, counts: list, starts: list) -> None:
+        """Move the chassis through motor ticks: tick ``i`` drives the drive body at ``speeds[i]``
+        cm/s and ``spins[i]`` rad/s for ``counts[i]`` substeps, from ``starts[i]`` ms.
+
+        Runs of ticks in which no robot shape comes near a solid go to the compiled replica of
+        Chipmunk's step (:class:`~.freesolver.FreeSolver`, the same numbers to the bit); the
+        others lay the drive body on the chassis and step Chipmunk through the tick's substeps.
+        After a tick the replica gave back, it is tried again once the robot may have moved
+        clear (the shortfall over the fastest point's speed).
+        """
+        sub_s = self._substep_s
+        solver = self._solver if self.fast_path else None
+        ticks = len(counts)
+        plan = None
+        retry_at = -math.inf
+        free = False
+        i = 0
+        while i < ticks:
+            if solver is not None and starts[i] >= retry_at:
+                if plan is None:
+                    plan = np.array((speeds, spins, counts), dtype=np.float64)
+                done = solver.run(plan, i, sub_s)
+                if done:
+                    self.free_ticks += done
+                    i += done
+                    free = True
+                    if i == ticks:
+                        break
+                short, fastest = solver.out[1], solver.out[2]
+                reach = solver.reach_cm
+                fastest = max(fastest, abs(speeds[i]) + abs(spins[i]) * reach,
+                              abs(speeds[-1]) + abs(spins[-1]) * reach)  # fmt: skip
+                retry_at = starts[i] + (1000.0 * short / fastest if fastest > 0 else math.inf)
+            self._chipmunk_tick(speeds[i], spins[i], counts[i], sub_s)
+            free = False
+            i += 1
+        self._free = free
+
+    def _chipmunk_tick(self, v: float, omega: float, n: int, sub_s: float) -> None:
+        """Lay the drive body on the chassis with motion (``v`` cm/s, ``omega`` rad/s) and step
+        Chipmunk ``n`` substeps."""
+        if _cp is None:  # pragma: no cover - a pymunk without the cffi layout
+            half = 0.5 * omega * self.spec.track_cm
+            self._sync_drive(v - half, v + half)
+            for _ in range(n):
+                self.space.step(sub_s)
+            return
+        c_body, c_drive, c_space = self._c_body, self._c_drive, self._c_space
+        pos = _cp.cpBodyGetPosition(c_body)
+        angle = _cp.cpBodyGetAngle(c_body)
+        _cp.cpBodySetPosition(c_drive, (pos.x, pos.y))
+        _cp.cpBodySetAngle(c_drive, angle)
+        _cp.cpBodySetVelocity(c_drive, (v * math.cos(angle), v * math.sin(angle)))
+        _cp.cpBodySetAngularVelocity(c_drive, omega)
+        step = _cp.cpSpaceStep
+        for _ in repeat(None, n):
+            step(c_space, sub_s)  # no post-step callbacks are ever registered here
