@@ -209,6 +209,23 @@ def test_clearance_is_a_lower_bound_of_the_distance_to_any_solid(name):
     assert free_points > 1000
 
 
+def test_the_compiled_tick_loop_steps_chipmunk_as_python_does(tmp_path):
+    """With the replica off, the compiled loop (drive laid in Chipmunk's structs, cpSpaceStep
+    called from compiled code) gives the reference's steps.csv byte for byte, contacts and all."""
+    from nxtsim.runner.run import RunOptions, run_task
+
+    logs = []
+    for name, free_space, fast_path in (("compiled", False, True), ("python", True, False)):
+        sim = nxtsim.Simulation(arena="A", seed=2)
+        sim.world.fast_path, sim.world.free_space = fast_path, free_space
+        opts = RunOptions(controller="wander-1", arena="A", steps=300, seed=2,
+                          out=str(tmp_path / name), checkpoint_every=0)  # fmt: skip
+        run_task(opts, plots=False, sim=sim)
+        assert sim.world.free_ticks == 0
+        logs.append((tmp_path / name / "steps.csv").read_bytes())
+    assert logs[0] == logs[1] and b",1," in logs[0]  # the same, bumpers pressed on the way
+
+
 def test_the_same_seed_gives_the_same_steps_csv_on_the_fast_path(tmp_path):
     from nxtsim.runner.run import RunOptions, run_task
 

@@ -30,15 +30,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from nxtsim.sim.chipmunk_state import (
     B_A,
-    B_COG,
     B_F,
-    B_I_INV,
-    B_M_INV,
     B_P,
     B_T,
     B_TRANSFORM,
@@ -46,29 +42,27 @@ from nxtsim.sim.chipmunk_state import (
     B_V_BIAS,
     B_W,
     B_W_BIAS,
-    J_ACC,
     J_ANCHOR_A,
     J_ANCHOR_B,
     J_ERROR_BIAS,
     J_MAX_BIAS,
     J_MAX_FORCE,
-    S_CURR_DT,
-    S_DAMPING,
-    S_GRAVITY,
-    S_STAMP_U32,
-    body_words,
-    joint_words,
-    space_stamps,
-    space_words,
 )
 
-__all__ = ["FreeSolver", "run_free", "CONTACT_MARGIN_CM"]
+__all__ = [
+    "free_tick",
+    "lay_drive",
+    "read_body",
+    "write_body",
+    "joint_constants",
+    "CONTACT_MARGIN_CM",
+]
 
 CONTACT_MARGIN_CM = 0.05  # clearance kept beyond the outline's bound, cm (Chipmunk's slop)
 _DBL_MIN = 2.2250738585072014e-308  # Chipmunk's CPFLOAT_MIN, added in cpvnormalize
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _clamp(x, y, length):
     """``cpvclamp``: (x, y) cut to ``length`` (through ``cpvnormalize``)."""
     if x * x + y * y > length * length:
@@ -77,13 +71,13 @@ def _clamp(x, y, length):
     return x, y
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _turn(t, x, y):
     """``cpTransformVect``: (x, y) turned by the transform ``t`` = (a, b, c, d)."""
     return t[0] * x + t[2] * y, t[1] * x + t[3] * y
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _pre_step(ta, pa, ca, ma, tb, pb, cb, mb, anchors, scale, max_bias):
     """The pivot joint's ``preStep`` between bodies a and b (transform ``t``, cog position ``p``,
     cog in the body ``c``, inverse mass and moment ``m``): r1, r2, the tensor ``k`` (``k_tensor``)
@@ -111,7 +105,7 @@ def _pre_step(ta, pa, ca, ma, tb, pb, cb, mb, anchors, scale, max_bias):
     return (r1x, r1y, r2x, r2y), k, bias
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _solve(v, w, u, uw, r, k, bias, acc, limit, m):
     """One ``applyImpulse`` pass of a pivot joint from a body moving at (``u``, ``uw``) that no
     impulse moves (the drive or static body) to the chassis (velocity ``v``, ``w``; inverse mass
@@ -128,21 +122,21 @@ def _solve(v, w, u, uw, r, k, bias, acc, limit, m):
     return v, w + m[1] * (r2x * jy - r2y * jx), (ax, ay)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _push(v, w, r, j, m):
     """``apply_impulses`` on the chassis: impulse ``j`` at ``r2`` (the other body has no mass)."""
     v = (v[0] + j[0] * m[0], v[1] + j[1] * m[0])
     return v, w + m[1] * (r[2] * j[1] - r[3] * j[0])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _transform(p, a, c):
     """``SetTransform`` (cpBody.c): (a, b, c, d) and (tx, ty) from the cog position and angle."""
     rx, ry = math.cos(a), math.sin(a)
     return (rx, ry, -ry, rx), (p[0] - (c[0] * rx - c[1] * ry), p[1] - (c[0] * ry + c[1] * rx))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _clearance_at(grid, frame, x, y):
     """:meth:`nxtsim.sim.freespace.Clearance.at`, compiled."""
     x0, y0, spacing = frame[0], frame[1], frame[4]
@@ -154,7 +148,7 @@ def _clearance_at(grid, frame, x, y):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _shortfall(t, origin, cog, outline, edges, reach, grid, frame, move):
     """How much (cm) the outline's worst sample lacks of its clearance now; <= 0 if all clear.
 
@@ -177,8 +171,8 @@ def _shortfall(t, origin, cog, outline, edges, reach, grid, frame, move):
     return worst
 
 
-@njit(cache=True, inline="always")
-def _read_body(b):
+@njit(cache=True, error_model="numpy")
+def read_body(b):
     """A body's (p, v, a, w, v_bias, w_bias, f, torque, transform, origin) from its words."""
     return (
         (b[B_P], b[B_P + 1]), (b[B_V], b[B_V + 1]), b[B_A], b[B_W],
@@ -188,8 +182,9 @@ def _read_body(b):
     )  # fmt: skip
 
 
-@njit(cache=True, inline="always")
-def _write_body(b, state):
+@njit(cache=True, error_model="numpy")
+def write_body(b, state):
+    """Write back what :func:`read_body` read."""
     p, v, a, w, vb, wb, f, torque, t, o = state
     b[B_P], b[B_P + 1], b[B_V], b[B_V + 1], b[B_A], b[B_W] = p[0], p[1], v[0], v[1], a, w
     b[B_V_BIAS], b[B_V_BIAS + 1], b[B_W_BIAS] = vb[0], vb[1], wb
@@ -198,145 +193,81 @@ def _write_body(b, state):
     b[B_TRANSFORM + 4], b[B_TRANSFORM + 5] = o
 
 
-@njit(cache=True, inline="always")
-def _joint(j, dt):
-    """A joint's (anchors, ``-bias_coef / dt``, the impulse limit ``max_force * dt``, max_bias)."""
+@njit(cache=True, error_model="numpy")
+def joint_constants(j, dt):
+    """A joint's (anchors, ``-bias_coef(errorBias, dt) / dt``, ``max_force * dt``, max_bias)."""
     anchors = (j[J_ANCHOR_A], j[J_ANCHOR_A + 1], j[J_ANCHOR_B], j[J_ANCHOR_B + 1])
     return anchors, -(1.0 - j[J_ERROR_BIAS] ** dt) / dt, j[J_MAX_FORCE] * dt, j[J_MAX_BIAS]
 
 
-@njit(cache=True)
-def run_free(body, drive, static, left, right, caster, space, iterations, dt, plan, first,
-             outline, edges, reach, grid, frame, out):  # fmt: skip
-    """Run motor ticks ``first``, ``first + 1``, ... of ``plan`` while the robot touches nothing.
+@njit(cache=True, error_model="numpy")
+def lay_drive(chassis, laid, drive_cog, speed, spin):
+    """The drive body laid on the chassis with a tick's motion: what ``cpBodyGetPosition`` /
+    ``cpBodyGetAngle`` of the chassis, then ``cpBodySetPosition``, ``cpBodySetAngle``,
+    ``cpBodySetVelocity`` and ``cpBodySetAngularVelocity`` of the drive body compute
+    (:meth:`nxtsim.sim.world.World._chipmunk_tick`)."""
+    t, o, a = chassis[8], chassis[9], chassis[2]
+    dt_, dc = laid[8], drive_cog
+    pos = ((t[0] * 0.0 + t[2] * 0.0) + o[0], (t[1] * 0.0 + t[3] * 0.0) + o[1])
+    dp = ((dt_[0] * dc[0] + dt_[2] * dc[1]) + pos[0], (dt_[1] * dc[0] + dt_[3] * dc[1]) + pos[1])
+    dt_, do_ = _transform(dp, a, dc)
+    dv = (speed * math.cos(a), speed * math.sin(a))
+    return (dp, dv, a, spin, laid[4], laid[5], laid[6], laid[7], dt_, do_)
 
-    ``body``, ``drive``, ``static``: the chassis', drive body's and static body's ``cpBody``
-    words; ``left``, ``right`` (the wheels) and ``caster``: the joints' words; ``space``: the
-    ``cpSpace`` head (:mod:`nxtsim.sim.chipmunk_state`), Chipmunk running ``iterations`` solver
-    passes. ``plan[:, k]``: tick ``k``'s drive speed (cm/s), spin (rad/s) and number of substeps
-    of ``dt`` s; each tick first lays the drive body on the chassis with that motion, as
-    :meth:`nxtsim.sim.world.World._move` does before Chipmunk's substeps. ``outline``, ``edges``:
-    the robot's :func:`~.freespace.outline_samples`; ``reach``: the farthest sample (with its
-    keep) from the centre of gravity; ``grid``, ``frame``: the clearance grid
-    (:class:`nxtsim.sim.freespace.Clearance`).
 
-    Works on the state in local variables and writes it back at the end (the joints' ``r1``,
-    ``r2``, ``k`` and bias, which each pre-step recomputes before use, are not written; nor the
-    zero impulses that the massless drive and static bodies take). Returns the ticks run;
-    ``out[0]`` the substeps they took, ``out[1]`` the failed tick's shortfall (cm), ``out[2]``
-    the chassis' fastest point speed then (cm/s).
+@njit(cache=True, error_model="numpy")
+def free_tick(chassis, laid, accs, prev_dt, speed, spin, n, bodies, joints, space, geometry):
+    """One motor tick of ``n`` substeps in free space, or its shortfall.
+
+    ``chassis``, ``laid``: the chassis' and drive body's :func:`read_body` state; ``accs``: the
+    three joints' accumulated impulses (left wheel, right wheel, caster); ``prev_dt``: Chipmunk's
+    last substep (s); ``speed``, ``spin``: the drive body's motion for the tick (cm/s, rad/s).
+    Constants: ``bodies`` = (chassis cog, (m_inv, i_inv), drive cog, its (m_inv, i_inv), the
+    static body's (transform, p, cog, (m_inv, i_inv), v, w)); ``joints``: each joint's
+    :func:`joint_constants`; ``space`` = (damping^dt, gravity, dt, iterations); ``geometry`` =
+    (outline, edges, reach, grid, frame) of :func:`_shortfall`.
+
+    Returns (shortfall cm, chassis, laid, accs, prev_dt): the state after the tick if the
+    shortfall is <= 0, else the state it was given (the tick is left to Chipmunk).
     """
-    c, m = (body[B_COG], body[B_COG + 1]), (body[B_M_INV], body[B_I_INV])
-    dc, dm = (drive[B_COG], drive[B_COG + 1]), (drive[B_M_INV], drive[B_I_INV])
-    st = (static[B_TRANSFORM], static[B_TRANSFORM + 1], static[B_TRANSFORM + 2],
-          static[B_TRANSFORM + 3])  # fmt: skip
-    sp, sc = (static[B_P], static[B_P + 1]), (static[B_COG], static[B_COG + 1])
-    sm, su, suw = (static[B_M_INV], static[B_I_INV]), (static[B_V], static[B_V + 1]), static[B_W]
-    anchors0, scale0, limit0, max_bias0 = _joint(left, dt)
-    anchors1, scale1, limit1, max_bias1 = _joint(right, dt)
-    anchors2, scale2, limit2, max_bias2 = _joint(caster, dt)
-    damping, gravity = space[S_DAMPING] ** dt, (space[S_GRAVITY], space[S_GRAVITY + 1])
-    chassis, laid = _read_body(body), _read_body(drive)
-    acc0, acc1 = (left[J_ACC], left[J_ACC + 1]), (right[J_ACC], right[J_ACC + 1])
-    acc2 = (caster[J_ACC], caster[J_ACC + 1])
-    prev_dt = space[S_CURR_DT]
-    done = substeps = 0
-    short = 0.0
-    for k in range(first, plan.shape[1]):
-        saved = (chassis, laid, acc0, acc1, acc2, prev_dt)
-        speed, spin, n = plan[0, k], plan[1, k], int(plan[2, k])
-        p, v, a, w, vb, wb, f, torque, t, o = chassis
-        dp, dv, da, dw, dvb, dwb, df, dtorque, dt_, do_ = laid
-        pos = ((t[0] * 0.0 + t[2] * 0.0) + o[0], (t[1] * 0.0 + t[3] * 0.0) + o[1])
-        dp = ((dt_[0] * dc[0] + dt_[2] * dc[1]) + pos[0], (dt_[1] * dc[0] + dt_[3] * dc[1]) + pos[1])
-        da = a  # cpBodySetPosition, cpBodySetAngle, the velocities
-        dv, dw = (speed * math.cos(a), speed * math.sin(a)), spin
+    c, m, dc, dm, (st, sp, sc, sm, su, suw) = bodies
+    (anchors0, scale0, limit0, bias0), (anchors1, scale1, limit1, bias1), joint2 = joints
+    anchors2, scale2, limit2, bias2 = joint2
+    damping, gravity, dt, iterations = space
+    outline, edges, reach, grid, frame = geometry
+    acc0, acc1, acc2 = accs
+    dp, dv, da, dw, dvb, dwb, df, dtorque, dt_, do_ = lay_drive(chassis, laid, dc, speed, spin)
+    p, v, a, w, vb, wb, f, torque, t, o = chassis
+    before = prev_dt
+    for _ in range(n):
+        move = (math.hypot(v[0] + vb[0], v[1] + vb[1]) + abs(w + wb) * reach) * dt
+        p = (p[0] + (v[0] + vb[0]) * dt, p[1] + (v[1] + vb[1]) * dt)
+        a = a + (w + wb) * dt
+        t, o = _transform(p, a, c)
+        vb, wb = (0.0, 0.0), 0.0
+        dp = (dp[0] + (dv[0] + dvb[0]) * dt, dp[1] + (dv[1] + dvb[1]) * dt)
+        da = da + (dw + dwb) * dt
         dt_, do_ = _transform(dp, da, dc)
-        for _ in range(n):
-            move = (math.hypot(v[0] + vb[0], v[1] + vb[1]) + abs(w + wb) * reach) * dt
-            p = (p[0] + (v[0] + vb[0]) * dt, p[1] + (v[1] + vb[1]) * dt)
-            a = a + (w + wb) * dt
-            t, o = _transform(p, a, c)
-            vb, wb = (0.0, 0.0), 0.0
-            dp = (dp[0] + (dv[0] + dvb[0]) * dt, dp[1] + (dv[1] + dvb[1]) * dt)
-            da = da + (dw + dwb) * dt
-            dt_, do_ = _transform(dp, da, dc)
-            dvb, dwb = (0.0, 0.0), 0.0
-            short = _shortfall(t, o, p, outline, edges, reach, grid, frame,
-                               move + CONTACT_MARGIN_CM)  # fmt: skip
-            if short > 0.0:
-                break
-            r0, k0, b0 = _pre_step(dt_, dp, dc, dm, t, p, c, m, anchors0, scale0, max_bias0)
-            r1, k1, b1 = _pre_step(dt_, dp, dc, dm, t, p, c, m, anchors1, scale1, max_bias1)
-            r2, k2, b2 = _pre_step(st, sp, sc, sm, t, p, c, m, anchors2, scale2, max_bias2)
-            v = (v[0] * damping + (gravity[0] + f[0] * m[0]) * dt,
-                 v[1] * damping + (gravity[1] + f[1] * m[0]) * dt)  # fmt: skip
-            w = w * damping + torque * m[1] * dt
-            f, torque = (0.0, 0.0), 0.0
-            coef = 0.0 if prev_dt == 0.0 else dt / prev_dt
-            prev_dt = dt
-            v, w = _push(v, w, r0, (acc0[0] * coef, acc0[1] * coef), m)
-            v, w = _push(v, w, r1, (acc1[0] * coef, acc1[1] * coef), m)
-            v, w = _push(v, w, r2, (acc2[0] * coef, acc2[1] * coef), m)
-            for _ in range(iterations):
-                v, w, acc0 = _solve(v, w, dv, dw, r0, k0, b0, acc0, limit0, m)
-                v, w, acc1 = _solve(v, w, dv, dw, r1, k1, b1, acc1, limit1, m)
-                v, w, acc2 = _solve(v, w, su, suw, r2, k2, b2, acc2, limit2, m)
-        if short > 0.0:  # undo the tick: Chipmunk runs it
-            chassis, laid, acc0, acc1, acc2, prev_dt = saved
-            break
-        chassis = (p, v, a, w, vb, wb, f, torque, t, o)
-        laid = (dp, dv, da, dw, dvb, dwb, df, dtorque, dt_, do_)
-        done += 1
-        substeps += n
-    if done:
-        _write_body(body, chassis)
-        _write_body(drive, laid)
-        left[J_ACC], left[J_ACC + 1] = acc0
-        right[J_ACC], right[J_ACC + 1] = acc1
-        caster[J_ACC], caster[J_ACC + 1] = acc2
-        space[S_CURR_DT] = prev_dt
-    v, w = chassis[1], chassis[3]
-    out[0], out[1] = substeps, max(short, 0.0)
-    out[2] = math.hypot(v[0], v[1]) + abs(w) * reach
-    return done
-
-class FreeSolver:
-    """:func:`run_free` bound to one world's Chipmunk structs, outline and clearance grid."""
-
-    def __init__(self, space, body, drive, outline: tuple[np.ndarray, np.ndarray], cog, clearance):
-        self._space, self._stamps = space_words(space._space), space_stamps(space._space)
-        self._iterations = space.iterations
-        self._bodies = (
-            body_words(body._body), body_words(drive._body), body_words(space.static_body._body)
-        )
-        self._outline, self._edges = outline
-        outline = self._outline
-        #: the farthest any outline sample (with its keep) is from the centre of gravity, cm
-        self.reach_cm = float(np.max(np.hypot(outline[:, 0] - cog[0], outline[:, 1] - cog[1])
-                                     + outline[:, 2]))  # fmt: skip
-        self._grid, self._frame = clearance.grid, clearance.frame
-        self._joints = None
-        #: after a failed :meth:`run`: (shortfall cm, the chassis' fastest point speed cm/s)
-        self.out = np.zeros(3)
-
-    def bind_joints(self, wheels, caster) -> None:
-        """Use these joints (the world recreates them when the robot is placed)."""
-        self._joints = (
-            joint_words(wheels[0]._constraint),
-            joint_words(wheels[1]._constraint),
-            joint_words(caster._constraint),
-        )
-
-    def run(self, plan: np.ndarray, first: int, dt: float) -> int:
-        """Ticks ``first``... of ``plan`` in closed form while nothing is touched (:func:`run_free`);
-        the number run. Chipmunk's clock (its stamp) moves on by the substeps they took."""
-        body, drive, static = self._bodies
-        left, right, caster = self._joints
-        out = self.out
-        done = run_free(body, drive, static, left, right, caster, self._space, self._iterations, dt,
-                        plan, first, self._outline, self._edges, self.reach_cm, self._grid, self._frame,
-                        out)  # fmt: skip
-        if out[0]:
-            self._stamps[S_STAMP_U32] += np.uint32(out[0])
-        return done
+        dvb, dwb = (0.0, 0.0), 0.0
+        short = _shortfall(t, o, p, outline, edges, reach, grid, frame, move + CONTACT_MARGIN_CM)
+        if short > 0.0:
+            return short, chassis, laid, accs, before
+        r0, k0, b0 = _pre_step(dt_, dp, dc, dm, t, p, c, m, anchors0, scale0, bias0)
+        r1, k1, b1 = _pre_step(dt_, dp, dc, dm, t, p, c, m, anchors1, scale1, bias1)
+        r2, k2, b2 = _pre_step(st, sp, sc, sm, t, p, c, m, anchors2, scale2, bias2)
+        v = (v[0] * damping + (gravity[0] + f[0] * m[0]) * dt,
+             v[1] * damping + (gravity[1] + f[1] * m[0]) * dt)  # fmt: skip
+        w = w * damping + torque * m[1] * dt
+        f, torque = (0.0, 0.0), 0.0
+        coef = 0.0 if prev_dt == 0.0 else dt / prev_dt
+        prev_dt = dt
+        v, w = _push(v, w, r0, (acc0[0] * coef, acc0[1] * coef), m)
+        v, w = _push(v, w, r1, (acc1[0] * coef, acc1[1] * coef), m)
+        v, w = _push(v, w, r2, (acc2[0] * coef, acc2[1] * coef), m)
+        for _ in range(iterations):
+            v, w, acc0 = _solve(v, w, dv, dw, r0, k0, b0, acc0, limit0, m)
+            v, w, acc1 = _solve(v, w, dv, dw, r1, k1, b1, acc1, limit1, m)
+            v, w, acc2 = _solve(v, w, su, suw, r2, k2, b2, acc2, limit2, m)
+    chassis = (p, v, a, w, vb, wb, f, torque, t, o)
+    laid = (dp, dv, da, dw, dvb, dwb, df, dtorque, dt_, do_)
+    return 0.0, chassis, laid, (acc0, acc1, acc2), prev_dt

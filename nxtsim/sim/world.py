@@ -31,9 +31,9 @@ from nxtsim.robot.spec import RobotSpec
 from nxtsim.sim.chipmunk_state import layout_ok
 from nxtsim.sim.devices import Battery, Motor, SensorTable, Ultrasonic
 from nxtsim.sim.devices.base import RngFor
-from nxtsim.sim.freesolver import FreeSolver
 from nxtsim.sim.freespace import Clearance, outline_samples
 from nxtsim.sim.sensing import WorldSensing
+from nxtsim.sim.ticks import TickRunner
 
 __all__ = ["World", "ROBOT_GROUP"]
 
@@ -68,20 +68,23 @@ class World(WorldSensing):
         self._substep_s = spec.substep_ms / 1000.0
         self._build_arena(arena)
         self._build_robot(spec)
-        #: run the ticks in which nothing can be touched through the compiled replica of Chipmunk's
-        #: step (:mod:`.freesolver`); False steps Chipmunk through every tick (the reference)
+        #: run the motor ticks in one compiled loop (:mod:`.ticks`), the ones in which nothing can
+        #: be touched through the replica of Chipmunk's step (:mod:`.freesolver`); False steps
+        #: Chipmunk through every tick from Python (the reference the fast path is tested against)
         self.fast_path = True
+        #: with :attr:`fast_path`, False steps Chipmunk through every tick from the compiled loop
+        self.free_space = True
         self.clearance = Clearance.of(arena, WALL_RADIUS_CM)
-        self._solver: FreeSolver | None = None
+        self._solver: TickRunner | None = None
         if _cp is not None and layout_ok():
-            self._solver = FreeSolver(
+            self._solver = TickRunner(
                 self.space, self.body, self.drive, outline_samples(self.robot_shapes),
                 self.body.center_of_gravity, self.clearance,
             )  # fmt: skip
             self._solver.bind_joints(self.wheel_joints, self._caster)
         self._free = False  # the last tick ran in free space: no contacts now
-        #: motor ticks run in closed form so far (the rest were stepped by Chipmunk)
-        self.free_ticks = 0
+        #: motor ticks run so far, and those of them run free (the rest were stepped by Chipmunk)
+        self.motor_ticks = self.free_ticks = 0
         self.left_motor = Motor(spec, spec.motor_gain_left)
         self.right_motor = Motor(spec, spec.motor_gain_right, spec.motor_deadband_extra_right_v)
         self.battery = Battery(spec)
@@ -288,7 +291,7 @@ class World(WorldSensing):
         to_cm = self._deg_to_cm
         half_track_inv = 1.0 / spec.track_cm
         exp = math.exp
-        speeds, spins, counts, starts = [], [], [], []
+        speeds, spins, counts = [], [], []
         t = self.time_ms
         physics_ms = self._physics_ms
         end = t + ms
@@ -301,57 +304,38 @@ class World(WorldSensing):
             sr = tgt_r + (sr - tgt_r) * dr
             ang_l += mean_l * dt * 0.001
             ang_r += mean_r * dt * 0.001
-            starts.append(t)
             speeds.append(0.5 * (mean_l + mean_r) * to_cm)
             spins.append((mean_r - mean_l) * to_cm * half_track_inv)
             t += dt
             n = int((t - physics_ms) / sub_ms + 1e-9)  # the substeps this tick covers
             physics_ms += n * sub_ms
             counts.append(n)
-        self._move(speeds, spins, counts, starts)
+        self._move(speeds, spins, counts)
         left.speed_dps, right.speed_dps = sl, sr
         left.angle_deg, right.angle_deg = ang_l, ang_r
         battery.drain(current, ms)
         self.time_ms = t
         self._physics_ms = physics_ms
 
-    def _move(self, speeds: list, spins: list, counts: list, starts: list) -> None:
+    def _move(self, speeds: list, spins: list, counts: list) -> None:
         """Move the chassis through motor ticks: tick ``i`` drives the drive body at ``speeds[i]``
-        cm/s and ``spins[i]`` rad/s for ``counts[i]`` substeps, from ``starts[i]`` ms.
+        cm/s and ``spins[i]`` rad/s for ``counts[i]`` substeps.
 
-        Runs of ticks in which no robot shape comes near a solid go to the compiled replica of
-        Chipmunk's step (:class:`~.freesolver.FreeSolver`, the same numbers to the bit); the
-        others lay the drive body on the chassis and step Chipmunk through the tick's substeps.
-        After a tick the replica gave back, it is tried again once the robot may have moved
-        clear (the shortfall over the fastest point's speed).
+        On the fast path one compiled loop runs them all (:class:`~.ticks.TickRunner`): the
+        ticks in which no robot shape comes near a solid through the replica of Chipmunk's step
+        (the same numbers to the bit), the others through Chipmunk. Else each tick lays the
+        drive body on the chassis and steps Chipmunk from here (:meth:`_chipmunk_tick`).
         """
         sub_s = self._substep_s
-        solver = self._solver if self.fast_path else None
-        ticks = len(counts)
-        plan = None
-        retry_at = -math.inf
-        free = False
-        i = 0
-        while i < ticks:
-            if solver is not None and starts[i] >= retry_at:
-                if plan is None:
-                    plan = np.array((speeds, spins, counts), dtype=np.float64)
-                done = solver.run(plan, i, sub_s)
-                if done:
-                    self.free_ticks += done
-                    i += done
-                    free = True
-                    if i == ticks:
-                        break
-                short, fastest = solver.out[1], solver.out[2]
-                reach = solver.reach_cm
-                fastest = max(fastest, abs(speeds[i]) + abs(spins[i]) * reach,
-                              abs(speeds[-1]) + abs(spins[-1]) * reach)  # fmt: skip
-                retry_at = starts[i] + (1000.0 * short / fastest if fastest > 0 else math.inf)
-            self._chipmunk_tick(speeds[i], spins[i], counts[i], sub_s)
-            free = False
-            i += 1
-        self._free = free
+        self.motor_ticks += len(counts)
+        if self.fast_path and self._solver is not None:
+            plan = np.array((speeds, spins, counts), dtype=np.float64)
+            free, self._free = self._solver.run(plan, sub_s, self.free_space)
+            self.free_ticks += free
+            return
+        for v, omega, n in zip(speeds, spins, counts, strict=True):
+            self._chipmunk_tick(v, omega, n, sub_s)
+        self._free = False
 
     def _chipmunk_tick(self, v: float, omega: float, n: int, sub_s: float) -> None:
         """Lay the drive body on the chassis with motion (``v`` cm/s, ``omega`` rad/s) and step

@@ -1,0 +1,162 @@
+"""The motor ticks of a run in one compiled loop: no Python between the ticks.
+
+:func:`run_ticks` takes a run's ticks (the drive body's speed, spin and substeps each, from the
+motors' lag in :meth:`nxtsim.sim.world.World._run`) and, tick by tick, runs the ones in which the
+robot touches nothing through the replica of Chipmunk's step (:func:`~.freesolver.free_tick`)
+and steps Chipmunk itself through the others, calling ``cpSpaceStep`` from the compiled code
+(:func:`_space_step`, through its address in pymunk's C library). The state moves between the
+two in Chipmunk's own structs (:mod:`nxtsim.sim.chipmunk_state`): written back before Chipmunk
+steps, read again after. Chipmunk's clock (its stamp, which ages the cached contacts) moves on by
+the substeps the replica took, as if Chipmunk had taken them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+try:  # pymunk's C layer (see nxtsim.sim.world)
+    from pymunk._chipmunk import ffi as _ffi
+    from pymunk._chipmunk import lib as _cp
+except ImportError:  # pragma: no cover - a pymunk without the cffi module layout
+    _ffi = _cp = None
+
+from nxtsim.sim.chipmunk_state import (
+    B_COG,
+    B_I_INV,
+    B_M_INV,
+    B_P,
+    B_TRANSFORM,
+    B_V,
+    B_W,
+    J_ACC,
+    S_CURR_DT,
+    S_DAMPING,
+    S_GRAVITY,
+    S_STAMP_U32,
+    body_words,
+    joint_words,
+    space_stamps,
+    space_words,
+)
+from nxtsim.sim.freesolver import free_tick, joint_constants, lay_drive, read_body, write_body
+
+__all__ = ["TickRunner", "run_ticks"]
+
+
+@intrinsic
+def _space_step(typingctx, function, space, dt):
+    """Call ``cpSpaceStep(space, dt)`` through its address ``function`` (both integers)."""
+
+    def codegen(context, builder, signature, args):
+        fn, sp, step = args
+        byte_ptr = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [byte_ptr, ir.DoubleType()])
+        builder.call(builder.inttoptr(fn, fnty.as_pointer()), [builder.inttoptr(sp, byte_ptr), step])
+        return context.get_dummy_value()
+
+    return types.void(types.intp, types.intp, types.float64), codegen
+
+
+@njit(cache=True, error_model="numpy")
+def _read_joints(left, right, caster):
+    return (left[J_ACC], left[J_ACC + 1]), (right[J_ACC], right[J_ACC + 1]), (
+        caster[J_ACC], caster[J_ACC + 1])  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _write_back(body, drive, left, right, caster, space, chassis, laid, accs, prev_dt):
+    write_body(body, chassis)
+    write_body(drive, laid)
+    left[J_ACC], left[J_ACC + 1] = accs[0]
+    right[J_ACC], right[J_ACC + 1] = accs[1]
+    caster[J_ACC], caster[J_ACC + 1] = accs[2]
+    space[S_CURR_DT] = prev_dt
+
+
+@njit(cache=True, error_model="numpy")
+def run_ticks(words, stamps, step, space_ptr, iterations, dt, plan, geometry, try_free, out):
+    """Run every tick of ``plan`` (rows: speed cm/s, spin rad/s, substeps of ``dt`` s).
+
+    ``words``: the ``cpBody`` words of the chassis, drive and static bodies, the ``cpPivotJoint``
+    words of the left wheel, right wheel and caster, the ``cpSpace`` head; ``stamps``: the space
+    head as uint32; ``step``, ``space_ptr``: the addresses of ``cpSpaceStep`` and the space;
+    ``iterations``: the space's; ``geometry``: (outline, edges, reach, grid, frame) of
+    :func:`~.freesolver.free_tick`; ``try_free``: False steps Chipmunk through every tick.
+    ``out`` gets (ticks run free, 1 if the last one was).
+    """
+    body, drive, static, left, right, caster, space = words
+    bodies = (
+        (body[B_COG], body[B_COG + 1]), (body[B_M_INV], body[B_I_INV]),
+        (drive[B_COG], drive[B_COG + 1]), (drive[B_M_INV], drive[B_I_INV]),
+        ((static[B_TRANSFORM], static[B_TRANSFORM + 1], static[B_TRANSFORM + 2],
+          static[B_TRANSFORM + 3]), (static[B_P], static[B_P + 1]),
+         (static[B_COG], static[B_COG + 1]), (static[B_M_INV], static[B_I_INV]),
+         (static[B_V], static[B_V + 1]), static[B_W]),
+    )  # fmt: skip
+    joints = (joint_constants(left, dt), joint_constants(right, dt), joint_constants(caster, dt))
+    constants = (space[S_DAMPING] ** dt, (space[S_GRAVITY], space[S_GRAVITY + 1]), dt, iterations)
+    chassis, laid = read_body(body), read_body(drive)
+    accs, prev_dt = _read_joints(left, right, caster), space[S_CURR_DT]
+    pending = free = 0  # substeps run free and not yet counted in Chipmunk's stamp; ticks run free
+    last_free = False
+    for k in range(plan.shape[1]):
+        speed, spin, n = plan[0, k], plan[1, k], int(plan[2, k])
+        if try_free:
+            short, chassis, laid, accs, prev_dt = free_tick(
+                chassis, laid, accs, prev_dt, speed, spin, n, bodies, joints, constants, geometry
+            )
+            if short <= 0.0:
+                pending += n
+                free += 1
+                last_free = True
+                continue
+        if pending:
+            _write_back(body, drive, left, right, caster, space, chassis, laid, accs, prev_dt)
+            stamps[S_STAMP_U32] += pending
+            pending = 0
+        write_body(drive, lay_drive(chassis, laid, bodies[2], speed, spin))
+        for _ in range(n):
+            _space_step(step, space_ptr, dt)
+        chassis, laid = read_body(body), read_body(drive)
+        accs, prev_dt = _read_joints(left, right, caster), space[S_CURR_DT]
+        last_free = False
+    if pending:
+        _write_back(body, drive, left, right, caster, space, chassis, laid, accs, prev_dt)
+        stamps[S_STAMP_U32] += pending
+    out[0], out[1] = free, 1.0 if last_free else 0.0
+
+
+class TickRunner:
+    """:func:`run_ticks` bound to one world's Chipmunk structs, outline and clearance grid."""
+
+    def __init__(self, space, body, drive, outline: tuple[np.ndarray, np.ndarray], cog, clearance):
+        samples, edges = outline
+        #: the farthest any outline sample (with its keep) is from the centre of gravity, cm
+        self.reach_cm = float(np.max(np.hypot(samples[:, 0] - cog[0], samples[:, 1] - cog[1])
+                                     + samples[:, 2]))  # fmt: skip
+        self._geometry = (samples, edges, self.reach_cm, clearance.grid, clearance.frame)
+        c_space = space._space
+        self._bodies = (
+            body_words(body._body), body_words(drive._body), body_words(space.static_body._body)
+        )
+        self._space, self._stamps = space_words(c_space), space_stamps(c_space)
+        self._step = int(_ffi.cast("uintptr_t", _ffi.addressof(_cp, "cpSpaceStep")))
+        self._space_ptr = int(_ffi.cast("uintptr_t", c_space))
+        self._iterations = space.iterations
+        self._words = None
+        self.out = np.zeros(2)
+
+    def bind_joints(self, wheels, caster) -> None:
+        """Use these joints (the world recreates them when the robot is placed)."""
+        joints = tuple(joint_words(j._constraint) for j in (*wheels, caster))
+        self._words = (*self._bodies, *joints, self._space)
+
+    def run(self, plan: np.ndarray, dt: float, try_free: bool = True) -> tuple[int, bool]:
+        """Run the ticks of ``plan`` (:func:`run_ticks`): (ticks run free, the last one was)."""
+        out = self.out
+        run_ticks(self._words, self._stamps, self._step, self._space_ptr, self._iterations, dt,
+                  plan, self._geometry, try_free, out)  # fmt: skip
+        return int(out[0]), bool(out[1])
