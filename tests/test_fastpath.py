@@ -17,6 +17,7 @@ from nxtsim.arena.geometry import point_in_polygon, point_segment_distance, poly
 from nxtsim.arena.model import Arena
 from nxtsim.sim.chipmunk_state import J_ACC, J_MAX_FORCE, joint_words, layout_ok
 from nxtsim.sim.freespace import Clearance, outline_samples
+from nxtsim.sim.ticks import motor_plan
 from nxtsim.sim.world import WALL_RADIUS_CM
 
 POSITION_CM = 0.01  # 0.1 mm
@@ -158,6 +159,29 @@ def dense_edges(shapes, step=0.02):
     return np.array(rows)
 
 
+def test_waits_shorter_than_a_substep_keep_the_bumpers_pressed():
+    """Pressed against a wall and polled every few ms (as the emulated brick does): a tick with
+    no substep moves nothing, so it leaves the contacts, and the bumpers, as they were."""
+
+    def run(fast):
+        sim = nxtsim.Simulation(arena=Arena.box(300, 300), seed=0)
+        sim.world.fast_path = fast
+        sim.place_robot(150, 260, 90.0)
+        b = sim.brick
+        b.on_fwd(OUT_BC, 80)
+        b.wait(2000)
+        rows = []
+        for k in range(300):
+            b.wait(1 + k % 4)
+            rows.append((b.sensor(S3), b.sensor(S2), *sim.robot_pose()))
+        return np.array(rows)
+
+    fast, ref = run(True), run(False)
+    assert fast[:, :2].mean() > 0.9  # pressed all along
+    assert (fast[:, :2] == ref[:, :2]).all()
+    assert np.hypot(*(fast[:, 2:4] - ref[:, 2:4]).T).max() < POSITION_CM
+
+
 @pytest.mark.parametrize("name", ["A", "C"])
 def test_the_outline_samples_bound_the_shapes_distance_to_any_solid(name):
     """Where the samples (each less its keep) are clear by d, every point of every edge (with its
@@ -241,3 +265,49 @@ def test_the_same_seed_gives_the_same_steps_csv_on_the_fast_path(tmp_path):
     sim.brick.on_fwd(OUT_BC, 60)
     sim.brick.wait(500)
     assert sim.world.free_ticks > 0  # the arena has room for the fast path
+
+
+def python_motor_plan(t, end, tick_ms, sub_ms, physics_ms, left, right, cm_per_deg, per_track):
+    """The motor ticks as Python floats compute them (the world's loop before it was compiled)."""
+    (tgt_l, tau_l, sl, ang_l), (tgt_r, tau_r, sr, ang_r) = left, right
+    rows = []
+    while t < end - 1e-9:
+        dt = min(tick_ms - t % tick_ms, end - t)
+        dl, dr = math.exp(-dt / tau_l), math.exp(-dt / tau_r)
+        mean_l = tgt_l + (sl - tgt_l) * tau_l / dt * (1.0 - dl)
+        mean_r = tgt_r + (sr - tgt_r) * tau_r / dt * (1.0 - dr)
+        sl = tgt_l + (sl - tgt_l) * dl
+        sr = tgt_r + (sr - tgt_r) * dr
+        ang_l += mean_l * dt * 0.001
+        ang_r += mean_r * dt * 0.001
+        t += dt
+        n = int((t - physics_ms) / sub_ms + 1e-9)
+        physics_ms += n * sub_ms
+        rows.append((0.5 * (mean_l + mean_r) * cm_per_deg, (mean_r - mean_l) * cm_per_deg
+                     * per_track, float(n)))  # fmt: skip
+    return rows, (t, physics_ms, sl, sr, ang_l, ang_r)
+
+
+def test_the_compiled_motor_ticks_are_pythons_bit_for_bit():
+    """Lags, speeds, times and spans as the world meets them, exp included."""
+    sim = nxtsim.Simulation(arena="A", seed=0)
+    spec, motor = sim.spec, sim.world.left_motor
+    rng = np.random.default_rng(7)
+    plan = np.empty((400, 3))
+    for _ in range(3000):
+        sides = []
+        for _ in range(2):
+            motor.command(int(rng.integers(-100, 101)), str(rng.choice(["on", "brake", "coast"])))
+            target, tau = motor.lag(float(rng.uniform(6.5, 9.0)))
+            sides.append((target, tau, float(rng.uniform(-800, 800)), float(rng.uniform(-1e5, 1e5))))
+        t = float(rng.choice([0.0, rng.integers(0, 10**6) * 10.0, rng.uniform(0, 1e6)]))
+        physics = t - float(rng.uniform(0, spec.substep_ms))
+        ms = float(rng.choice([7.0, 10.0, 20.0, 130.0, 250.0, 1000.0, rng.uniform(0.5, 2000)]))
+        args = (t, t + ms, spec.motor_tick_ms, spec.substep_ms, physics, *sides,
+                spec.wheel_circumference_cm / 360.0, 1.0 / spec.track_cm)  # fmt: skip
+        count, *after = motor_plan(*args, plan)
+        rows, expected = python_motor_plan(*args)
+        assert count == len(rows)
+        got = np.array([*plan[:count].ravel(), *after], dtype=np.float64)
+        want = np.array([*np.ravel(rows), *expected], dtype=np.float64)
+        assert (got.view(np.int64) == want.view(np.int64)).all()

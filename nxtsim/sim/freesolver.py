@@ -2,8 +2,8 @@
 
 With no contact the chassis is one dynamic body held by three friction-limited pivot joints: one
 at each wheel to the kinematic drive body, one at the caster to the static body
-(:class:`nxtsim.sim.world.World`). :func:`run_free` computes what Chipmunk's ``cpSpaceStep``
-computes for that system (Chipmunk 7, ``cpSpaceStep.c``, ``cpPivotJoint.c``, ``cpBody.c``), in
+(:class:`nxtsim.sim.world.World`). :func:`free_tick` computes what Chipmunk's ``cpSpaceStep``
+computes for that system, substep by substep through a motor tick (Chipmunk 7, ``cpSpaceStep.c``, ``cpPivotJoint.c``, ``cpBody.c``), in
 the same order and with the same operations, so that the numbers come out the same to the bit
 (tests/test_fastpath.py compares whole runs):
 
@@ -16,14 +16,15 @@ the same order and with the same operations, so that the numbers come out the sa
    cancels the relative velocity at the anchors, the accumulated impulse clamped to
    ``max_force * dt`` (a wheel slips when its joint saturates).
 
-It works in place on Chipmunk's own structs (:mod:`nxtsim.sim.chipmunk_state`), the joints'
-accumulated impulses included, so the hand-over either way is exact. After every substep it
+It starts from Chipmunk's own structs (:mod:`nxtsim.sim.chipmunk_state`: :func:`read_body`,
+:func:`write_body`, the joints' accumulated impulses), so the hand-over either way is exact
+(:mod:`nxtsim.sim.ticks` runs the ticks). After every substep it
 checks the robot's outline (:func:`nxtsim.sim.freespace.outline_samples`) against the arena's
 clearance grid: each sample must be clear of every solid by its ``keep`` plus the most any point
 of the robot moved in the substep (``|v| dt + |w| dt`` times the farthest sample from the centre
 of gravity) plus :data:`CONTACT_MARGIN_CM`. So no shape touched a solid at any substep (Chipmunk
 finds contacts only at the substeps' poses), and no solid can have crossed a shape's edge in
-between. The first tick that fails is undone and left to Chipmunk.
+between. A tick that fails is left to Chipmunk, from where it began.
 """
 
 from __future__ import annotations

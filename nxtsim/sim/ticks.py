@@ -12,6 +12,8 @@ the substeps the replica took, as if Chipmunk had taken them.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from llvmlite import ir
 from numba import njit, types
@@ -43,7 +45,7 @@ from nxtsim.sim.chipmunk_state import (
 )
 from nxtsim.sim.freesolver import free_tick, joint_constants, lay_drive, read_body, write_body
 
-__all__ = ["TickRunner", "run_ticks"]
+__all__ = ["TickRunner", "motor_plan", "run_ticks"]
 
 
 @intrinsic
@@ -58,6 +60,42 @@ def _space_step(typingctx, function, space, dt):
         return context.get_dummy_value()
 
     return types.void(types.intp, types.intp, types.float64), codegen
+
+
+@njit(cache=True)
+def motor_plan(t, end, tick_ms, sub_ms, physics_ms, left, right, cm_per_deg, per_track, plan):
+    """The motor ticks from ``t`` to ``end`` ms with the settings fixed, into the rows of ``plan``
+    (the drive body's speed cm/s, spin rad/s, substeps each).
+
+    ``left``, ``right``: each wheel's (target speed deg/s, time constant ms, speed now deg/s,
+    angle deg). Each tick (to the next multiple of ``tick_ms``, or to ``end``) runs the exact
+    first-order lag of :class:`~nxtsim.sim.devices.Motor`: the speed's mean over the tick moves
+    the wheel and the drive body; the substeps of ``sub_ms`` that end in the tick are its
+    physics, counted from ``physics_ms``. The same operations in the same order as Python's
+    floats (tests/test_fastpath.py checks the two bit for bit, ``exp`` included).
+
+    Returns (ticks, t, physics_ms, left speed, right speed, left angle, right angle) after them.
+    """
+    tgt_l, tau_l, sl, ang_l = left
+    tgt_r, tau_r, sr, ang_r = right
+    k = 0
+    while t < end - 1e-9:
+        dt = min(tick_ms - t % tick_ms, end - t)
+        dl, dr = math.exp(-dt / tau_l), math.exp(-dt / tau_r)
+        mean_l = tgt_l + (sl - tgt_l) * tau_l / dt * (1.0 - dl)
+        mean_r = tgt_r + (sr - tgt_r) * tau_r / dt * (1.0 - dr)
+        sl = tgt_l + (sl - tgt_l) * dl
+        sr = tgt_r + (sr - tgt_r) * dr
+        ang_l += mean_l * dt * 0.001
+        ang_r += mean_r * dt * 0.001
+        plan[k, 0] = 0.5 * (mean_l + mean_r) * cm_per_deg
+        plan[k, 1] = (mean_r - mean_l) * cm_per_deg * per_track
+        t += dt
+        n = int((t - physics_ms) / sub_ms + 1e-9)  # the substeps this tick covers
+        physics_ms += n * sub_ms
+        plan[k, 2] = n
+        k += 1
+    return k, t, physics_ms, sl, sr, ang_l, ang_r
 
 
 @njit(cache=True, error_model="numpy")
@@ -77,15 +115,19 @@ def _write_back(body, drive, left, right, caster, space, chassis, laid, accs, pr
 
 
 @njit(cache=True, error_model="numpy")
-def run_ticks(words, stamps, step, space_ptr, iterations, dt, plan, geometry, try_free, out):
-    """Run every tick of ``plan`` (rows: speed cm/s, spin rad/s, substeps of ``dt`` s).
+def run_ticks(words, stamps, step, space_ptr, iterations, dt, plan, geometry, try_free, was_free,
+              out):  # fmt: skip
+    """Run every tick of ``plan`` (rows: speed cm/s, spin rad/s, substeps of ``dt`` s; from
+    :func:`motor_plan`).
 
     ``words``: the ``cpBody`` words of the chassis, drive and static bodies, the ``cpPivotJoint``
     words of the left wheel, right wheel and caster, the ``cpSpace`` head; ``stamps``: the space
     head as uint32; ``step``, ``space_ptr``: the addresses of ``cpSpaceStep`` and the space;
     ``iterations``: the space's; ``geometry``: (outline, edges, reach, grid, frame) of
-    :func:`~.freesolver.free_tick`; ``try_free``: False steps Chipmunk through every tick.
-    ``out`` gets (ticks run free, 1 if the last one was).
+    :func:`~.freesolver.free_tick`; ``try_free``: False steps Chipmunk through every tick;
+    ``was_free``: whether the last substep before ran free. ``out`` gets (ticks run free, 1 if
+    the last substep ran free: nothing touches now). A tick shorter than a substep moves nothing
+    and leaves that as it was.
     """
     body, drive, static, left, right, caster, space = words
     bodies = (
@@ -101,9 +143,9 @@ def run_ticks(words, stamps, step, space_ptr, iterations, dt, plan, geometry, tr
     chassis, laid = read_body(body), read_body(drive)
     accs, prev_dt = _read_joints(left, right, caster), space[S_CURR_DT]
     pending = free = 0  # substeps run free and not yet counted in Chipmunk's stamp; ticks run free
-    last_free = False
-    for k in range(plan.shape[1]):
-        speed, spin, n = plan[0, k], plan[1, k], int(plan[2, k])
+    last_free = was_free
+    for k in range(plan.shape[0]):
+        speed, spin, n = plan[k, 0], plan[k, 1], int(plan[k, 2])
         if try_free:
             short, chassis, laid, accs, prev_dt = free_tick(
                 chassis, laid, accs, prev_dt, speed, spin, n, bodies, joints, constants, geometry
@@ -111,7 +153,7 @@ def run_ticks(words, stamps, step, space_ptr, iterations, dt, plan, geometry, tr
             if short <= 0.0:
                 pending += n
                 free += 1
-                last_free = True
+                last_free = last_free or n > 0
                 continue
         if pending:
             _write_back(body, drive, left, right, caster, space, chassis, laid, accs, prev_dt)
@@ -122,7 +164,7 @@ def run_ticks(words, stamps, step, space_ptr, iterations, dt, plan, geometry, tr
             _space_step(step, space_ptr, dt)
         chassis, laid = read_body(body), read_body(drive)
         accs, prev_dt = _read_joints(left, right, caster), space[S_CURR_DT]
-        last_free = False
+        last_free = last_free and n == 0
     if pending:
         _write_back(body, drive, left, right, caster, space, chassis, laid, accs, prev_dt)
         stamps[S_STAMP_U32] += pending
@@ -154,9 +196,12 @@ class TickRunner:
         joints = tuple(joint_words(j._constraint) for j in (*wheels, caster))
         self._words = (*self._bodies, *joints, self._space)
 
-    def run(self, plan: np.ndarray, dt: float, try_free: bool = True) -> tuple[int, bool]:
-        """Run the ticks of ``plan`` (:func:`run_ticks`): (ticks run free, the last one was)."""
+    def run(
+        self, plan: np.ndarray, dt: float, try_free: bool = True, was_free: bool = False
+    ) -> tuple[int, bool]:
+        """Run the ticks of ``plan`` (:func:`run_ticks`): (ticks run free, whether the last
+        substep did)."""
         out = self.out
         run_ticks(self._words, self._stamps, self._step, self._space_ptr, self._iterations, dt,
-                  plan, self._geometry, try_free, out)  # fmt: skip
+                  plan, self._geometry, try_free, was_free, out)  # fmt: skip
         return int(out[0]), bool(out[1])

@@ -33,7 +33,7 @@ from nxtsim.sim.devices import Battery, Motor, SensorTable, Ultrasonic
 from nxtsim.sim.devices.base import RngFor
 from nxtsim.sim.freespace import Clearance, outline_samples
 from nxtsim.sim.sensing import WorldSensing
-from nxtsim.sim.ticks import TickRunner
+from nxtsim.sim.ticks import TickRunner, motor_plan
 
 __all__ = ["World", "ROBOT_GROUP"]
 
@@ -61,6 +61,9 @@ class World(WorldSensing):
         self.time_ms = 0.0
         self._physics_ms = 0.0
         self._pending: list[tuple[float, Motor, int, str, float]] = []  # delayed motor commands
+        self._plan = np.empty((16, 3))  # a run's motor ticks: speed cm/s, spin rad/s, substeps
+        self._tick_ms, self._substep_ms = float(spec.motor_tick_ms), float(spec.substep_ms)
+        self._per_track = 1.0 / spec.track_cm
         self.space = space = pymunk.Space()
         space.iterations = 10
         space.collision_slop = 0.05  # cm
@@ -82,6 +85,10 @@ class World(WorldSensing):
                 self.body.center_of_gravity, self.clearance,
             )  # fmt: skip
             self._solver.bind_joints(self.wheel_joints, self._caster)
+            self._solver.run(self._plan[:0], self._substep_s, True, False)  # compiled now
+        # compiled (or loaded) now, not in the first step: an emulated brick's clock runs on
+        motor_plan(0.0, 0.0, self._tick_ms, self._substep_ms, 0.0, (0.0,) * 4, (0.0,) * 4,
+                   self._deg_to_cm, self._per_track, self._plan)  # fmt: skip
         self._free = False  # the last tick ran in free space: no contacts now
         #: motor ticks run so far, and those of them run free (the rest were stepped by Chipmunk)
         self.motor_ticks = self.free_ticks = 0
@@ -276,50 +283,30 @@ class World(WorldSensing):
 
         The battery voltage, the wheels' target speeds and lags are worked out once; each motor
         tick then runs the exact first-order lag (see :class:`~nxtsim.sim.devices.Motor`), which
-        gives the tick's mean wheel speeds, and :meth:`_move` moves the chassis through the ticks.
+        gives the tick's mean wheel speeds (:func:`~.ticks.motor_plan`), and :meth:`_move` moves
+        the chassis through the ticks.
         """
-        spec = self.spec
-        tick_ms = spec.motor_tick_ms
-        sub_ms = spec.substep_ms
         left, right, battery = self.left_motor, self.right_motor, self.battery
         current = battery.current_a((left, right))
         volts = battery.supply(current)
-        tgt_l, tau_l = left.lag(volts)
-        tgt_r, tau_r = right.lag(volts)
-        sl, sr = left.speed_dps, right.speed_dps
-        ang_l, ang_r = left.angle_deg, right.angle_deg
-        to_cm = self._deg_to_cm
-        half_track_inv = 1.0 / spec.track_cm
-        exp = math.exp
-        speeds, spins, counts = [], [], []
-        t = self.time_ms
-        physics_ms = self._physics_ms
-        end = t + ms
-        while t < end - 1e-9:
-            dt = min(tick_ms - t % tick_ms, end - t)
-            dl, dr = exp(-dt / tau_l), exp(-dt / tau_r)
-            mean_l = tgt_l + (sl - tgt_l) * tau_l / dt * (1.0 - dl)
-            mean_r = tgt_r + (sr - tgt_r) * tau_r / dt * (1.0 - dr)
-            sl = tgt_l + (sl - tgt_l) * dl
-            sr = tgt_r + (sr - tgt_r) * dr
-            ang_l += mean_l * dt * 0.001
-            ang_r += mean_r * dt * 0.001
-            speeds.append(0.5 * (mean_l + mean_r) * to_cm)
-            spins.append((mean_r - mean_l) * to_cm * half_track_inv)
-            t += dt
-            n = int((t - physics_ms) / sub_ms + 1e-9)  # the substeps this tick covers
-            physics_ms += n * sub_ms
-            counts.append(n)
-        self._move(speeds, spins, counts)
+        plan = self._plan
+        if len(plan) < ms / self._tick_ms + 3:  # the most ticks ms can hold
+            plan = self._plan = np.empty((int(ms / self._tick_ms) + 3, 3))
+        (tgt_l, tau_l), (tgt_r, tau_r) = left.lag(volts), right.lag(volts)
+        count, self.time_ms, self._physics_ms, sl, sr, ang_l, ang_r = motor_plan(
+            self.time_ms, self.time_ms + ms, self._tick_ms, self._substep_ms, self._physics_ms,
+            (float(tgt_l), float(tau_l), left.speed_dps, left.angle_deg),
+            (float(tgt_r), float(tau_r), right.speed_dps, right.angle_deg), self._deg_to_cm,
+            self._per_track, plan,
+        )  # numba compiles one version for these types: floats, whatever the spec holds
+        self._move(plan[:count])
         left.speed_dps, right.speed_dps = sl, sr
         left.angle_deg, right.angle_deg = ang_l, ang_r
         battery.drain(current, ms)
-        self.time_ms = t
-        self._physics_ms = physics_ms
 
-    def _move(self, speeds: list, spins: list, counts: list) -> None:
-        """Move the chassis through motor ticks: tick ``i`` drives the drive body at ``speeds[i]``
-        cm/s and ``spins[i]`` rad/s for ``counts[i]`` substeps.
+    def _move(self, plan: np.ndarray) -> None:
+        """Move the chassis through motor ticks: row ``i`` of ``plan`` drives the drive body at a
+        speed (cm/s) and spin (rad/s) for a number of substeps.
 
         On the fast path one compiled loop runs them all (:class:`~.ticks.TickRunner`): the
         ticks in which no robot shape comes near a solid through the replica of Chipmunk's step
@@ -327,14 +314,13 @@ class World(WorldSensing):
         drive body on the chassis and steps Chipmunk from here (:meth:`_chipmunk_tick`).
         """
         sub_s = self._substep_s
-        self.motor_ticks += len(counts)
+        self.motor_ticks += len(plan)
         if self.fast_path and self._solver is not None:
-            plan = np.array((speeds, spins, counts), dtype=np.float64)
-            free, self._free = self._solver.run(plan, sub_s, self.free_space)
+            free, self._free = self._solver.run(plan, sub_s, self.free_space, self._free)
             self.free_ticks += free
             return
-        for v, omega, n in zip(speeds, spins, counts, strict=True):
-            self._chipmunk_tick(v, omega, n, sub_s)
+        for v, omega, n in plan.tolist():
+            self._chipmunk_tick(v, omega, int(n), sub_s)
         self._free = False
 
     def _chipmunk_tick(self, v: float, omega: float, n: int, sub_s: float) -> None:
