@@ -311,3 +311,50 @@ def test_the_compiled_motor_ticks_are_pythons_bit_for_bit():
         got = np.array([*plan[:count].ravel(), *after], dtype=np.float64)
         want = np.array([*np.ravel(rows), *expected], dtype=np.float64)
         assert (got.view(np.int64) == want.view(np.int64)).all()
+
+
+def pymunk_pushes(world):
+    """The push on the two buttons from pymunk's own arbiter API (the lever of World.bumpers)."""
+    body, d = world.body, world.spec.bumper_overlap_cm
+    origin, angle = body.position, body.angle
+    cos_a, sin_a = math.cos(angle), math.sin(angle)
+    push = [0.0, 0.0]
+
+    def visit(arbiter):
+        mine = arbiter.shapes[0]
+        points = arbiter.contact_point_set.points
+        if mine not in world.bumper_shapes or not points:
+            return
+        imp = arbiter.total_impulse
+        along_axis = abs(imp.x * cos_a + imp.y * sin_a) / len(points)
+        for p in points:
+            y = (p.point_a.y - origin.y) * cos_a - (p.point_a.x - origin.x) * sin_a
+            push[0] += along_axis * (d + y) / (2 * d)
+            push[1] += along_axis * (d - y) / (2 * d)
+
+    body.each_arbiter(visit)
+    return push
+
+
+def test_the_compiled_bar_reading_is_pymunks_bit_for_bit():
+    """Random commands in arena A: at every step the push on each button read from Chipmunk's
+    structs equals the one from pymunk's arbiters, and so do the bumpers."""
+    from nxtsim.sim.sensing import bar_pushes
+
+    sim = nxtsim.Simulation(arena="A", seed=5)
+    world, b = sim.world, sim.brick
+    rng = np.random.default_rng(5)
+    pushed = pressed = 0
+    out = np.zeros(2)
+    for _ in range(1500):
+        if rng.random() < 0.6:  # mostly ahead, into the walls
+            b.on_fwd(OUT_BC, int(rng.integers(30, 101)))
+        else:
+            command(b, rng)
+        b.wait(int(rng.choice([10, 50, 250])))
+        bar_pushes(*world._c_bar, float(sim.spec.bumper_overlap_cm), out)
+        want = pymunk_pushes(world)
+        assert np.array(want).view(np.int64).tolist() == out.view(np.int64).tolist()
+        pushed += bool(out.any())
+        pressed += sum(b.sensor(s) for s in (S2, S3)) > 0
+    assert pushed > 300 and pressed > 100  # the bar did meet the walls

@@ -14,6 +14,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import types
+from numba.extending import intrinsic
 
 try:  # pymunk's C layer (see nxtsim.sim.world)
     from pymunk._chipmunk import ffi as _ffi
@@ -51,6 +53,27 @@ __all__ = [
     "S_DAMPING",
     "S_CURR_DT",
     "S_STAMP_U32",
+    "B_ARBITERS",
+    "ARB_SHAPE_A",
+    "ARB_SHAPE_B",
+    "ARB_BODY_A",
+    "ARB_BODY_B",
+    "ARB_NEXT_A",
+    "ARB_NEXT_B",
+    "ARB_COUNT",
+    "ARB_CONTACTS",
+    "ARB_NORMAL",
+    "ARB_STATE",
+    "ARB_CACHED",
+    "CONTACT_BYTES",
+    "C_R1",
+    "C_R2",
+    "C_JN",
+    "C_JT",
+    "address",
+    "load_f64",
+    "load_i64",
+    "load_i32",
     "body_words",
     "joint_words",
     "space_words",
@@ -73,8 +96,39 @@ JOINT_WORDS = 29
 S_GRAVITY, S_DAMPING, S_SLOP, S_CURR_DT = 1, 3, 6, 11
 S_ITERATIONS_U32, S_PERSISTENCE_U32, S_STAMP_U32 = 0, 16, 20
 SPACE_WORDS = 12
+B_ARBITERS = 29 * 8  # byte offset of the body's list of arbiters (after space and shapeList)
+# cpArbiter, in bytes: e, u, surface_vr, data, a, b, body_a, body_b, thread_a (next, prev),
+# thread_b, count (int), contacts, n, four handlers, swapped, stamp, state (int)
+ARB_SHAPE_A, ARB_SHAPE_B, ARB_BODY_A, ARB_BODY_B = 40, 48, 56, 64
+ARB_NEXT_A, ARB_NEXT_B, ARB_COUNT, ARB_CONTACTS, ARB_NORMAL, ARB_STATE = 72, 88, 104, 112, 120, 176
+ARB_CACHED = 3  # CP_ARBITER_STATE_CACHED: from here on an arbiter reports no contact
+# cpContact, in bytes: r1, r2, nMass, tMass, bounce, jnAcc, jtAcc, jBias, bias, hash
+CONTACT_BYTES, C_R1, C_R2, C_JN, C_JT = 96, 0, 16, 56, 64
 
 _checked: list[bool] = []  # the result of layout_ok, once per process
+
+
+def _loader(kind):
+    """An intrinsic that loads one ``kind`` (numba type) from an address (an integer)."""
+
+    @intrinsic
+    def load(typingctx, addr):
+        def codegen(context, builder, signature, args):
+            value_type = context.get_value_type(kind)
+            return builder.load(builder.inttoptr(args[0], value_type.as_pointer()))
+
+        return kind(types.intp), codegen
+
+    return load
+
+
+#: compiled loads from Chipmunk's memory: a double, a pointer (as an integer), an int
+load_f64, load_i64, load_i32 = _loader(types.float64), _loader(types.int64), _loader(types.int32)
+
+
+def address(pointer) -> int:
+    """The address of a cffi pointer, as an integer (for the compiled loads)."""
+    return int(_ffi.cast("uintptr_t", pointer))
 
 
 def _view(pointer, words: int, dtype=np.float64) -> np.ndarray:
@@ -160,8 +214,61 @@ def _check() -> bool:
         cp.cpSpaceFree(space)
 
 
+def _at(pointer, offset: int, ctype: str):
+    return _ffi.cast(ctype + " *", _ffi.cast("char *", pointer) + offset)[0]
+
+
+def _check_arbiters() -> bool:
+    """The arbiter and contact offsets against the getters, on a box pressed into a wall."""
+    import pymunk
+
+    space = pymunk.Space()
+    wall = pymunk.Segment(space.static_body, (-10, 0), (10, 0), 0.5)
+    body = pymunk.Body(1.0, 2.0)
+    body.position = (0.3, 0.9)
+    box = pymunk.Poly.create_box(body, (2.0, 1.0))
+    space.add(wall, body, box)
+    space.gravity = (0.0, -50.0)
+    for _ in range(3):
+        space.step(0.01)
+    found = []
+    body.each_arbiter(lambda arbiter: found.append(arbiter._arbiter))
+    if len(found) != 1:
+        return False
+    arb, cp, c_body = found[0], _cp, body._body
+    first, second = _ffi.new("cpShape *[1]"), _ffi.new("cpShape *[1]")
+    cp.cpArbiterGetShapes(arb, first, second)
+    count = cp.cpArbiterGetCount(arb)
+    contacts = _at(arb, ARB_CONTACTS, "char *")
+    normal = cp.cpArbiterGetNormal(arb)
+    swapped = _at(arb, 168, "unsigned char")  # as cpBodyEachArbiter left it
+    sign = 1.0 if swapped else -1.0
+    sum_x = sum_y = 0.0
+    n = (_at(arb, ARB_NORMAL, "double"), _at(arb, ARB_NORMAL + 8, "double"))
+    points = cp.cpArbiterGetContactPointSet(arb)
+    checks = [count > 0, _at(c_body, B_ARBITERS, "void *") == arb,
+              _at(arb, ARB_COUNT, "int") == count, _at(arb, ARB_STATE, "int") < ARB_CACHED,
+              {_at(arb, ARB_SHAPE_A, "void *"), _at(arb, ARB_SHAPE_B, "void *")}
+              == {first[0], second[0]},
+              {_at(arb, ARB_BODY_A, "void *"), _at(arb, ARB_BODY_B, "void *")}
+              == {c_body, space.static_body._body},
+              n == (normal.x, normal.y) or n == (-normal.x, -normal.y)]  # fmt: skip
+    body_a = _at(arb, ARB_BODY_A, "double *")
+    for i in range(count):
+        c = contacts + i * CONTACT_BYTES
+        jn, jt = _ffi.cast("double *", c + C_JN)[0], _ffi.cast("double *", c + C_JT)[0]
+        sum_x, sum_y = sum_x + (n[0] * jn - n[1] * jt), sum_y + (n[0] * jt + n[1] * jn)
+        r1 = _ffi.cast("double *", c + C_R1)
+        point = (body_a[B_P] + r1[0], body_a[B_P + 1] + r1[1])
+        mine = points.points[i].pointA if not swapped else points.points[i].pointB
+        checks.append(point == (mine.x, mine.y) or swapped)
+    imp = cp.cpArbiterTotalImpulse(arb)
+    checks.append((sign * sum_x, sign * sum_y) == (imp.x, imp.y) and imp.y != 0.0)
+    return all(checks)
+
+
 def layout_ok() -> bool:
     """True if the offsets above are those of the Chipmunk this process runs (checked once)."""
     if not _checked:
-        _checked.append(_cp is not None and _check())
+        _checked.append(_cp is not None and _check() and _check_arbiters())
     return _checked[0]

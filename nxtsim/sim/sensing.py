@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import pymunk
+from numba import njit
 
 try:  # pymunk's C layer (see nxtsim.sim.world)
     from pymunk._chipmunk import ffi as _ffi
@@ -17,7 +18,80 @@ try:  # pymunk's C layer (see nxtsim.sim.world)
 except ImportError:  # pragma: no cover - a pymunk without the cffi module layout
     _ffi = _cp = None
 
-__all__ = ["WorldSensing"]
+from nxtsim.sim.chipmunk_state import (
+    ARB_BODY_A,
+    ARB_BODY_B,
+    ARB_CACHED,
+    ARB_CONTACTS,
+    ARB_COUNT,
+    ARB_NEXT_A,
+    ARB_NEXT_B,
+    ARB_NORMAL,
+    ARB_SHAPE_A,
+    ARB_SHAPE_B,
+    ARB_STATE,
+    B_A,
+    B_ARBITERS,
+    B_P,
+    B_TRANSFORM,
+    C_JN,
+    C_JT,
+    C_R1,
+    C_R2,
+    CONTACT_BYTES,
+    load_f64,
+    load_i32,
+    load_i64,
+)
+
+__all__ = ["WorldSensing", "bar_pushes"]
+
+
+@njit(cache=True)
+def bar_pushes(body, words, bumpers, half_spacing, out):
+    """The push on the two buttons (:meth:`WorldSensing.bumpers`) from Chipmunk's arbiters.
+
+    ``body``: the chassis' ``cpBody`` address and ``words`` its words; ``bumpers``: the bar's
+    ``cpShape`` addresses. Walks the body's arbiter list as ``cpBodyEachArbiter`` does (each seen
+    from the chassis' side), with each arbiter's contact count, total impulse and contact points
+    as ``cpArbiterGetCount``, ``cpArbiterTotalImpulse`` and ``cpArbiterGetContactPointSet``
+    compute them, and the lever in the operations of :meth:`WorldSensing._visit_arbiter`.
+    """
+    t = words[B_TRANSFORM:]
+    ox, oy = (t[0] * 0.0 + t[2] * 0.0) + t[4], (t[1] * 0.0 + t[3] * 0.0) + t[5]
+    cos_a, sin_a = math.cos(words[B_A]), math.sin(words[B_A])
+    d = half_spacing
+    left = right = 0.0
+    arb = load_i64(body + B_ARBITERS)
+    while arb != 0:
+        body_a, body_b = load_i64(arb + ARB_BODY_A), load_i64(arb + ARB_BODY_B)
+        following = load_i64(arb + (ARB_NEXT_A if body_a == body else ARB_NEXT_B))
+        swapped = body == body_b
+        mine = load_i64(arb + (ARB_SHAPE_B if swapped else ARB_SHAPE_A))
+        count = load_i32(arb + ARB_COUNT) if load_i32(arb + ARB_STATE) < ARB_CACHED else 0
+        if count and (bumpers == mine).any():
+            contacts = load_i64(arb + ARB_CONTACTS)
+            nx, ny = load_f64(arb + ARB_NORMAL), load_f64(arb + ARB_NORMAL + 8)
+            sx = sy = 0.0
+            for i in range(count):
+                c = contacts + i * CONTACT_BYTES
+                jn, jt = load_f64(c + C_JN), load_f64(c + C_JT)
+                sx, sy = sx + (nx * jn - ny * jt), sy + (nx * jt + ny * jn)
+            ix, iy = (sx, sy) if swapped else (-sx, -sy)
+            along_axis = abs(ix * cos_a + iy * sin_a) / count
+            for i in range(count):
+                c = contacts + i * CONTACT_BYTES
+                if swapped:  # point A is body b's
+                    px = load_f64(body_b + B_P * 8) + load_f64(c + C_R2)
+                    py = load_f64(body_b + B_P * 8 + 8) + load_f64(c + C_R2 + 8)
+                else:
+                    px = load_f64(body_a + B_P * 8) + load_f64(c + C_R1)
+                    py = load_f64(body_a + B_P * 8 + 8) + load_f64(c + C_R1 + 8)
+                y = (py - oy) * cos_a - (px - ox) * sin_a
+                left += along_axis * (d + y) / (2 * d)
+                right += along_axis * (d - y) / (2 * d)
+        arb = following
+    out[0], out[1] = left, right
 
 
 class WorldSensing:
@@ -46,11 +120,14 @@ class WorldSensing:
             self._touch_cache_ms = self.time_ms
             return self._touch
         push = self._push
-        push[0] = push[1] = 0.0
-        body = self.body
-        origin, angle = body.position, body.angle
-        self._frame = (origin.x, origin.y, math.cos(angle), math.sin(angle))
-        body.each_arbiter(self._visit_arbiter)
+        if self._c_bar is not None:  # the arbiters walked in compiled code
+            bar_pushes(*self._c_bar, float(self.spec.bumper_overlap_cm), push)
+        else:  # pragma: no cover - a pymunk whose structs the fast path cannot read
+            push[0] = push[1] = 0.0
+            body = self.body
+            origin, angle = body.position, body.angle
+            self._frame = (origin.x, origin.y, math.cos(angle), math.sin(angle))
+            body.each_arbiter(self._visit_arbiter)
         limit = self._touch_impulse
         self._touch = (int(push[0] > limit), int(push[1] > limit))
         self._touch_cache_ms = self.time_ms

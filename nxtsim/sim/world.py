@@ -28,7 +28,7 @@ except ImportError:  # pragma: no cover - a pymunk without the cffi module layou
 
 from nxtsim.arena.model import Arena, Pose
 from nxtsim.robot.spec import RobotSpec
-from nxtsim.sim.chipmunk_state import layout_ok
+from nxtsim.sim.chipmunk_state import address, body_words, layout_ok
 from nxtsim.sim.devices import Battery, Motor, SensorTable, Ultrasonic
 from nxtsim.sim.devices.base import RngFor
 from nxtsim.sim.freespace import Clearance, outline_samples
@@ -89,6 +89,12 @@ class World(WorldSensing):
         # compiled (or loaded) now, not in the first step: an emulated brick's clock runs on
         motor_plan(0.0, 0.0, self._tick_ms, self._substep_ms, 0.0, (0.0,) * 4, (0.0,) * 4,
                    self._deg_to_cm, self._per_track, self._plan)  # fmt: skip
+        self._c_bar = None  # (body address, its words, the bar's shape addresses) when readable
+        if self._solver is not None:
+            self._c_bar = (
+                address(self._c_body), body_words(self._c_body),
+                np.array([address(s._shape) for s in self.bumper_shapes], dtype=np.int64),
+            )  # fmt: skip
         self._free = False  # the last tick ran in free space: no contacts now
         #: motor ticks run so far, and those of them run free (the rest were stepped by Chipmunk)
         self.motor_ticks = self.free_ticks = 0
@@ -160,7 +166,7 @@ class World(WorldSensing):
         )
         self.bumper_shapes = (bar, wing_l, wing_r, *tails)
         self._bumper_set = set(self.bumper_shapes)
-        self._push = [0.0, 0.0]
+        self._push = np.zeros(2)  # the push on the two buttons (WorldSensing.bumpers)
         # the plunger threshold as the impulse of one substep (kg cm/s); 1 N = 100 kg cm/s^2
         self._touch_impulse = spec.touch_force_n * 100.0 * self._substep_s
         self.robot_shapes = (chassis, arm, *self.bumper_shapes)
