@@ -14,7 +14,6 @@ the substep loop (docs/design.md, "Rules").
 
 from __future__ import annotations
 
-import cmath
 import math
 from itertools import repeat
 
@@ -29,10 +28,12 @@ except ImportError:  # pragma: no cover - a pymunk without the cffi module layou
 
 from nxtsim.arena.model import Arena, Pose
 from nxtsim.robot.spec import RobotSpec
+from nxtsim.sim.chipmunk_state import address, body_words, layout_ok
 from nxtsim.sim.devices import Battery, Motor, SensorTable, Ultrasonic
 from nxtsim.sim.devices.base import RngFor
-from nxtsim.sim.freespace import Clearance, FreeSpaceChecks, drive_bounds, free_tick
+from nxtsim.sim.freespace import Clearance, outline_samples
 from nxtsim.sim.sensing import WorldSensing
+from nxtsim.sim.ticks import TickRunner, motor_plan
 
 __all__ = ["World", "ROBOT_GROUP"]
 
@@ -41,24 +42,9 @@ WALL_RADIUS_CM = 0.5  # collision radius of the enclosure's edges
 ROBOT_GROUP = 1  # shape-filter group of the robot's own shapes (the sonar ignores them)
 _CAT_WALL = 0b01
 _CAT_ROBOT = 0b10
-FREE_MARGIN_CM = 1.0  # clearance kept beyond what the robot can reach in a tick, cm
-#: the share of a wheel's friction limit up to which a tick counts as free of slip (the fast path's
-#: closed form assumes none; tests/test_fastpath.py measures the agreement with Chipmunk)
-FREE_GRIP_SHARE = 0.2
 
 
-def _covering_radius(shapes) -> float:
-    """The radius (cm) of the circle about the body's origin that covers convex ``shapes``."""
-    points = []
-    for shape in shapes:
-        if isinstance(shape, pymunk.Segment):
-            points += [(shape.a, shape.radius), (shape.b, shape.radius)]
-        else:
-            points += [(v, shape.radius) for v in shape.get_vertices()]
-    return max(math.hypot(*p) + r for p, r in points)
-
-
-class World(FreeSpaceChecks, WorldSensing):
+class World(WorldSensing):
     """A pymunk space with the arena's solids and one robot; owns simulated time.
 
     ``rng`` is the physics stream (motor and sonar noise); ``rng_for(purpose)`` gives any other
@@ -75,6 +61,9 @@ class World(FreeSpaceChecks, WorldSensing):
         self.time_ms = 0.0
         self._physics_ms = 0.0
         self._pending: list[tuple[float, Motor, int, str, float]] = []  # delayed motor commands
+        self._plan = np.empty((16, 3))  # a run's motor ticks: speed cm/s, spin rad/s, substeps
+        self._tick_ms, self._substep_ms = float(spec.motor_tick_ms), float(spec.substep_ms)
+        self._per_track = 1.0 / spec.track_cm
         self.space = space = pymunk.Space()
         space.iterations = 10
         space.collision_slop = 0.05  # cm
@@ -82,13 +71,33 @@ class World(FreeSpaceChecks, WorldSensing):
         self._substep_s = spec.substep_ms / 1000.0
         self._build_arena(arena)
         self._build_robot(spec)
-        #: advance the chassis in closed form where nothing can touch it (:mod:`.freespace`);
-        #: False steps Chipmunk through every tick (the reference the fast path is tested against)
+        #: run the motor ticks in one compiled loop (:mod:`.ticks`), the ones in which nothing can
+        #: be touched through the replica of Chipmunk's step (:mod:`.freesolver`); False steps
+        #: Chipmunk through every tick from Python (the reference the fast path is tested against)
         self.fast_path = True
+        #: with :attr:`fast_path`, False steps Chipmunk through every tick from the compiled loop
+        self.free_space = True
         self.clearance = Clearance.of(arena, WALL_RADIUS_CM)
+        self._solver: TickRunner | None = None
+        if _cp is not None and layout_ok():
+            self._solver = TickRunner(
+                self.space, self.body, self.drive, outline_samples(self.robot_shapes),
+                self.body.center_of_gravity, self.clearance,
+            )  # fmt: skip
+            self._solver.bind_joints(self.wheel_joints, self._caster)
+            self._solver.run(self._plan[:0], self._substep_s, True, False)  # compiled now
+        # compiled (or loaded) now, not in the first step: an emulated brick's clock runs on
+        motor_plan(0.0, 0.0, self._tick_ms, self._substep_ms, 0.0, (0.0,) * 4, (0.0,) * 4,
+                   self._deg_to_cm, self._per_track, self._plan)  # fmt: skip
+        self._c_bar = None  # (body address, its words, the bar's shape addresses) when readable
+        if self._solver is not None:
+            self._c_bar = (
+                address(self._c_body), body_words(self._c_body),
+                np.array([address(s._shape) for s in self.bumper_shapes], dtype=np.int64),
+            )  # fmt: skip
         self._free = False  # the last tick ran in free space: no contacts now
-        #: motor ticks run in closed form so far (the rest were stepped by Chipmunk)
-        self.free_ticks = 0
+        #: motor ticks run so far, and those of them run free (the rest were stepped by Chipmunk)
+        self.motor_ticks = self.free_ticks = 0
         self.left_motor = Motor(spec, spec.motor_gain_left)
         self.right_motor = Motor(spec, spec.motor_gain_right, spec.motor_deadband_extra_right_v)
         self.battery = Battery(spec)
@@ -157,17 +166,10 @@ class World(FreeSpaceChecks, WorldSensing):
         )
         self.bumper_shapes = (bar, wing_l, wing_r, *tails)
         self._bumper_set = set(self.bumper_shapes)
-        self._push = [0.0, 0.0]
+        self._push = np.zeros(2)  # the push on the two buttons (WorldSensing.bumpers)
         # the plunger threshold as the impulse of one substep (kg cm/s); 1 N = 100 kg cm/s^2
         self._touch_impulse = spec.touch_force_n * 100.0 * self._substep_s
         self.robot_shapes = (chassis, arm, *self.bumper_shapes)
-        #: the radius (cm) of the circle about the axle's middle that covers every robot shape
-        self.hull_radius_cm = _covering_radius(self.robot_shapes)
-        self._keep_clear_cm = self.hull_radius_cm + FREE_MARGIN_CM
-        self._cog = complex(cog_x, 0.0)
-        self._lever = abs(cog_x)  # cm, the centre of gravity off the axle
-        self._mass, self._moment = spec.mass_kg, moment
-        self._couple = 1.0 / spec.track_cm  # a torque over the wheels' lever, 1/(2 x half track)
         robot_filter = pymunk.ShapeFilter(group=ROBOT_GROUP, categories=_CAT_ROBOT)
         for s in self.robot_shapes:
             s.friction = spec.wall_friction  # times the wall's 1.0: the bar-wall coefficient
@@ -206,10 +208,9 @@ class World(FreeSpaceChecks, WorldSensing):
             spec.caster_rolling_mu * spec.mass_kg * (1 - spec.axle_load_fraction) * G_CM_S2
         )
         self._caster = caster
-        self._wheel_impulse = wheel_force * self._substep_s  # the most a joint gives a substep
-        self._caster_impulse = caster.max_force * self._substep_s
-        self._grip_limit = FREE_GRIP_SHARE * self._wheel_impulse
         self.space.add(*self.wheel_joints, caster)
+        if getattr(self, "_solver", None) is not None:
+            self._solver.bind_joints(self.wheel_joints, caster)
 
     # ------------------------------------------------------------------ robot pose
     def place_robot(self, pose: Pose) -> None:
@@ -287,103 +288,63 @@ class World(FreeSpaceChecks, WorldSensing):
         """Run ``ms`` ms with the motors' settings fixed.
 
         The battery voltage, the wheels' target speeds and lags are worked out once; each motor
-        tick then runs the exact first-order lag (see :class:`~nxtsim.sim.devices.Motor`) and
-        moves the chassis with the tick's mean wheel speeds: in closed form where nothing can
-        touch it and no wheel slips (:meth:`_free_time_ms`, :meth:`_grips`,
-        :func:`~.freespace.free_tick`), else
-        by laying the drive body on the chassis and stepping pymunk through the substeps the
-        tick covers. The chassis' state is handed over exactly either way.
-
-        One long function on purpose: it is the per-tick hot loop, on local names, with no call
-        per tick that is not physics (docs/design.md, "Rules").
+        tick then runs the exact first-order lag (see :class:`~nxtsim.sim.devices.Motor`), which
+        gives the tick's mean wheel speeds (:func:`~.ticks.motor_plan`), and :meth:`_move` moves
+        the chassis through the ticks.
         """
-        spec = self.spec
-        tick_ms = spec.motor_tick_ms
-        sub_ms = spec.substep_ms
-        sub_s = self._substep_s
         left, right, battery = self.left_motor, self.right_motor, self.battery
         current = battery.current_a((left, right))
         volts = battery.supply(current)
-        tgt_l, tau_l = left.lag(volts)
-        tgt_r, tau_r = right.lag(volts)
-        sl, sr = left.speed_dps, right.speed_dps
-        ang_l, ang_r = left.angle_deg, right.angle_deg
-        to_cm = self._deg_to_cm
-        half_track_inv = 1.0 / spec.track_cm
-        exp, cos, sin = math.exp, math.cos, math.sin
-        fast = _cp is not None
-        if fast:
-            c_space, c_body, c_drive = self._c_space, self._c_body, self._c_drive
-            c_step = _cp.cpSpaceStep
-            get_pos, get_angle = _cp.cpBodyGetPosition, _cp.cpBodyGetAngle
-            set_pos, set_angle = _cp.cpBodySetPosition, _cp.cpBodySetAngle
-            set_vel, set_avel = _cp.cpBodySetVelocity, _cp.cpBodySetAngularVelocity
-        free_state = None  # (cog, angle, velocity, angular velocity) while the chassis runs free
-        cog = self._cog
-        t = self.time_ms
-        free_until = check_at = -math.inf  # the fast path's budget (ms), and when to check it
-        if fast and self.fast_path:
-            pos = get_pos(c_body)  # near a solid (most steps of a small arena) this is all
-            if self.clearance.at(pos.x, pos.y) > self._keep_clear_cm:
-                check_at = t
-        if check_at == t:
-            fastest, fastest_spin = drive_bounds(
-                (sl, tgt_l, tau_l), (sr, tgt_r, tau_r), to_cm, spec.track_cm
-            )
-        else:
-            check_at = math.inf
-        physics_ms = self._physics_ms
-        end = t + ms
-        while t < end - 1e-9:
-            if t >= check_at:  # how long from now no shape can reach a solid
-                budget = self._free_time_ms(fastest, fastest_spin, free_state)
-                free_until = t + max(budget, 0.0)
-                # checked again when the budget runs out; near a solid, in the next run (each
-                # check costs more than a Chipmunk tick saves)
-                check_at = free_until if budget > 0.0 else math.inf
-            dt = min(tick_ms - t % tick_ms, end - t)
-            dl, dr = exp(-dt / tau_l), exp(-dt / tau_r)
-            mean_l = tgt_l + (sl - tgt_l) * tau_l / dt * (1.0 - dl)
-            mean_r = tgt_r + (sr - tgt_r) * tau_r / dt * (1.0 - dr)
-            sl = tgt_l + (sl - tgt_l) * dl
-            sr = tgt_r + (sr - tgt_r) * dr
-            ang_l += mean_l * dt * 0.001
-            ang_r += mean_r * dt * 0.001
-            v = 0.5 * (mean_l + mean_r) * to_cm
-            omega = (mean_r - mean_l) * to_cm * half_track_inv
-            t += dt
-            n = int((t - physics_ms) / sub_ms + 1e-9)  # the substeps this tick covers
-            physics_ms += n * sub_ms
-            if t <= free_until:
-                state = free_state or self._chassis_state()
-                if self._grips(state, v, omega):
-                    g, a, vel, w = state
-                    free_state = free_tick(
-                        g, a, vel, w, v * cmath.exp(1j * a), omega, cog, n, sub_s
-                    )
-                    self.free_ticks += 1
-                    continue
-            if free_state is not None:  # hand over to Chipmunk
-                self._set_chassis_state(free_state)
-                free_state = None
-            if fast:
-                pos = get_pos(c_body)
-                angle = get_angle(c_body)
-                set_pos(c_drive, (pos.x, pos.y))
-                set_angle(c_drive, angle)
-                set_vel(c_drive, (v * cos(angle), v * sin(angle)))
-                set_avel(c_drive, omega)
-                for _ in repeat(None, n):
-                    c_step(c_space, sub_s)  # no post-step callbacks are ever registered here
-            else:  # pragma: no cover - a pymunk without the cffi layout
-                self._sync_drive(mean_l * to_cm, mean_r * to_cm)
-                for _ in range(n):
-                    self.space.step(sub_s)
-        if free_state is not None:
-            self._set_chassis_state(free_state)
-        self._free = free_state is not None
+        plan = self._plan
+        if len(plan) < ms / self._tick_ms + 3:  # the most ticks ms can hold
+            plan = self._plan = np.empty((int(ms / self._tick_ms) + 3, 3))
+        (tgt_l, tau_l), (tgt_r, tau_r) = left.lag(volts), right.lag(volts)
+        count, self.time_ms, self._physics_ms, sl, sr, ang_l, ang_r = motor_plan(
+            self.time_ms, self.time_ms + ms, self._tick_ms, self._substep_ms, self._physics_ms,
+            (float(tgt_l), float(tau_l), left.speed_dps, left.angle_deg),
+            (float(tgt_r), float(tau_r), right.speed_dps, right.angle_deg), self._deg_to_cm,
+            self._per_track, plan,
+        )  # numba compiles one version for these types: floats, whatever the spec holds
+        self._move(plan[:count])
         left.speed_dps, right.speed_dps = sl, sr
         left.angle_deg, right.angle_deg = ang_l, ang_r
         battery.drain(current, ms)
-        self.time_ms = t
-        self._physics_ms = physics_ms
+
+    def _move(self, plan: np.ndarray) -> None:
+        """Move the chassis through motor ticks: row ``i`` of ``plan`` drives the drive body at a
+        speed (cm/s) and spin (rad/s) for a number of substeps.
+
+        On the fast path one compiled loop runs them all (:class:`~.ticks.TickRunner`): the
+        ticks in which no robot shape comes near a solid through the replica of Chipmunk's step
+        (the same numbers to the bit), the others through Chipmunk. Else each tick lays the
+        drive body on the chassis and steps Chipmunk from here (:meth:`_chipmunk_tick`).
+        """
+        sub_s = self._substep_s
+        self.motor_ticks += len(plan)
+        if self.fast_path and self._solver is not None:
+            free, self._free = self._solver.run(plan, sub_s, self.free_space, self._free)
+            self.free_ticks += free
+            return
+        for v, omega, n in plan.tolist():
+            self._chipmunk_tick(v, omega, int(n), sub_s)
+        self._free = False
+
+    def _chipmunk_tick(self, v: float, omega: float, n: int, sub_s: float) -> None:
+        """Lay the drive body on the chassis with motion (``v`` cm/s, ``omega`` rad/s) and step
+        Chipmunk ``n`` substeps."""
+        if _cp is None:  # pragma: no cover - a pymunk without the cffi layout
+            half = 0.5 * omega * self.spec.track_cm
+            self._sync_drive(v - half, v + half)
+            for _ in range(n):
+                self.space.step(sub_s)
+            return
+        c_body, c_drive, c_space = self._c_body, self._c_drive, self._c_space
+        pos = _cp.cpBodyGetPosition(c_body)
+        angle = _cp.cpBodyGetAngle(c_body)
+        _cp.cpBodySetPosition(c_drive, (pos.x, pos.y))
+        _cp.cpBodySetAngle(c_drive, angle)
+        _cp.cpBodySetVelocity(c_drive, (v * math.cos(angle), v * math.sin(angle)))
+        _cp.cpBodySetAngularVelocity(c_drive, omega)
+        step = _cp.cpSpaceStep
+        for _ in repeat(None, n):
+            step(c_space, sub_s)  # no post-step callbacks are ever registered here
