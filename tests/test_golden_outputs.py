@@ -1,0 +1,99 @@
+"""Speed work changes no output: runs of fixed seeds hash to the digests recorded before it.
+
+``golden_outputs.json`` holds the SHA-256 of every deterministic file of a few runs (``steps.csv``,
+``summary.json``, ``checkpoint.json``, the Octave ``<task>.log``), of the rows and summaries of a
+batch, and of a small ``nxtsim reproduce`` report, as this platform's pymunk and numpy make them.
+A change meant to alter the outputs (a new physics default, say) says so in the changelog and
+records new digests: ``NXTSIM_UPDATE_GOLDEN=1 python -m pytest tests/test_golden_outputs.py``.
+With other pymunk or numpy versions than those recorded the test is skipped (their floating point
+may differ in the last bit, and a digest shows nothing but that).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pymunk
+import pytest
+
+from nxtsim.analysis.reproduce import format_report, reproduce
+from nxtsim.runner.batch import run_batch
+from nxtsim.runner.run import RunOptions, run_task
+
+GOLDEN = Path(__file__).with_name("golden_outputs.json")
+UPDATE = os.environ.get("NXTSIM_UPDATE_GOLDEN") == "1"
+STEPS = 3000  # learning steps of each single run
+
+#: name -> the options of a single run (all three tasks, both arithmetics, SARSA, other arenas)
+RUNS = {
+    "wander-1 seed 0": {"controller": "wander-1", "seed": 0},
+    "wander-1 seed 7 float": {"controller": "wander-1", "seed": 7, "arithmetic": "float"},
+    "wander-2 seed 1": {"controller": "wander-2", "seed": 1},
+    "wander-2 seed 5 sarsa B": {"controller": "wander-2", "seed": 5, "algorithm": "sarsa",
+                                "arena": "B"},  # fmt: skip
+    "wander-3 seed 0": {"controller": "wander-3", "seed": 0},
+    "wander-3 seed 9 C inverse-visits": {"controller": "wander-3", "seed": 9, "arena": "C",
+                                         "alpha_schedule": "inverse-visits"},  # fmt: skip
+}
+
+
+def _sha(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _versions() -> dict[str, str]:
+    return {"pymunk": pymunk.version, "numpy": np.__version__}
+
+
+@pytest.fixture(scope="module")
+def golden() -> dict:
+    if UPDATE:
+        return {"versions": _versions(), "digests": {}}
+    recorded = json.loads(GOLDEN.read_text(encoding="utf-8"))
+    if recorded["versions"] != _versions():
+        pytest.skip(f"digests recorded with {recorded['versions']}, running {_versions()}")
+    return recorded
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _save(golden):
+    yield
+    if UPDATE:
+        GOLDEN.write_text(json.dumps(golden, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+
+
+def _check(golden: dict, name: str, digests: dict[str, str]) -> None:
+    if UPDATE:
+        golden["digests"][name] = digests
+        return
+    expected = golden["digests"][name]
+    changed = sorted(k for k in expected.keys() | digests.keys()
+                     if expected.get(k) != digests.get(k))  # fmt: skip
+    assert not changed, f"{name}: {', '.join(changed)} differ from the recorded digests"
+
+
+@pytest.mark.parametrize("name", list(RUNS))
+def test_a_run_writes_the_recorded_files(name, golden, tmp_path):
+    out = tmp_path / "run"
+    run_task(RunOptions(steps=STEPS, out=str(out), **RUNS[name]), plots=False)
+    files = ["steps.csv", "summary.json", "checkpoint.json", *sorted(p.name for p in out.glob("*.log"))]
+    assert len(files) == 4, files
+    _check(golden, name, {f: _sha((out / f).read_bytes()) for f in files})
+
+
+def test_a_batch_gives_the_recorded_rows_and_summaries(golden):
+    options = [RunOptions(controller="wander-3", arena="A", steps=600, seed=k) for k in (2, 3, 4)]
+    rows: list[str] = []
+    runs = run_batch(options, on_step=lambda st: rows.append(st.row()))
+    summaries = json.dumps([run.summary for run in runs], sort_keys=True)
+    _check(golden, "batch wander-3", {"rows": _sha("\n".join(rows).encode()),
+                                      "summaries": _sha(summaries.encode())})  # fmt: skip
+
+
+def test_reproduce_prints_the_recorded_report(golden):
+    report = format_report(reproduce(seeds=2, workers=1, first_seed=3), 2, 3)
+    _check(golden, "reproduce 2 seeds", {"report": _sha(report.encode())})
