@@ -138,19 +138,21 @@ def choose_action(
 class UpdateRecord:
     """What one :meth:`Learner.update` did (the brick's step-by-step debug view).
 
-    ``q_before`` and ``q_after`` are Q(s, .) in reward units, converted when read (the run loop
-    reads one entry per step, the debug view the whole rows)."""
+    ``q_before`` and ``q_after`` are Q(s, .) in reward units, converted when read (the debug view
+    reads the whole rows; the run loop reads ``q_sa``, the one entry of the action taken).
+    ``policy_changed`` is whether the update moved Policy(s)."""
 
     __slots__ = ("step", "s", "a", "r", "sp", "a_next", "alpha", "overflows", "raw_before",
-                 "raw_after", "fp")  # fmt: skip
+                 "raw_after", "fp", "policy_changed")  # fmt: skip
 
     def __init__(self, step: int, s: int, a: int, r: float, sp: int, a_next: int | None,
                  raw_before: list, raw_after: list, alpha: float, overflows: list[dict],
-                 fp: int | None = None):  # fmt: skip
+                 fp: int | None = None, policy_changed: bool = False):  # fmt: skip
         self.step, self.s, self.a, self.r, self.sp, self.a_next = step, s, a, r, sp, a_next
         self.raw_before, self.raw_after, self.alpha, self.overflows = (
             raw_before, raw_after, alpha, overflows)  # fmt: skip
         self.fp = fp  # the fixed-point scale of the raw rows, None for float rows
+        self.policy_changed = policy_changed
 
     @property
     def q_before(self) -> list[float]:
@@ -159,6 +161,12 @@ class UpdateRecord:
     @property
     def q_after(self) -> list[float]:
         return [x / self.fp for x in self.raw_after] if self.fp else list(self.raw_after)
+
+    @property
+    def q_sa(self) -> float:
+        """Q(s, a) after the update, in reward units (``q_after[a - 1]``)."""
+        x = self.raw_after[self.a - 1]
+        return x / self.fp if self.fp else x
 
 
 class Learner:
@@ -331,37 +339,39 @@ class Learner:
         r = float(r)
         if not math.isfinite(r):
             raise RunError(f"reward must be a finite number, got {r!r}")
-        self.step += 1
-        visits = self._counts[i][j] + 1
-        self._counts[i][j] = visits
+        step = self.step = self.step + 1
+        counts = self._counts[i]
+        visits = counts[j] = counts[j] + 1
         self._freq[i][j][k] += 1
         row = self._q[i]
         before = row[:]
         events: list[dict] = []
+        fp = self.fp
         fixed = self.arithmetic == "fixed"
         if fixed:
-            alpha_fp = self.alpha_schedule.alpha_fixed(self.step, visits, self.fp)
+            alpha_fp = self.alpha_schedule.alpha_fixed(step, visits, fp)
             r_fp = self._r_fixed.get(r)
             if r_fp is None:  # the rewards of a task are few: convert each once
-                r_fp = self._r_fixed[r] = to_fixed(r, self.fp)
-            new, ov = q_update_fixed(
-                row[j], r_fp, target, alpha_fp, self.gamma_fp, self.fp, self.bits
-            )
-            alpha_used = alpha_fp / self.fp
-            for o in ov:
-                events.append({"step": self.step, "state": i + 1, "action": j + 1, **o.as_dict()})
-            self.overflow_events.extend(events)
+                r_fp = self._r_fixed[r] = to_fixed(r, fp)
+            new, ov = q_update_fixed(row[j], r_fp, target, alpha_fp, self.gamma_fp, fp, self.bits)
+            alpha_used = alpha_fp / fp
+            if ov:
+                events = [{"step": step, "state": i + 1, "action": j + 1, **o.as_dict()} for o in ov]
+                self.overflow_events.extend(events)
         else:
-            alpha_used = self.alpha_schedule.alpha(self.step, visits)
+            alpha_used = self.alpha_schedule.alpha(step, visits)
             new = q_update_float(row[j], r, target, alpha_used, self.gamma)
         row[j] = new
         best = max(row)
         self._v[i] = best
-        if row[self._policy[i]] != best:
+        greedy = self._policy[i]
+        changed = False
+        if row[greedy] != best:
             self._policy[i] = row.index(best)  # the lowest-numbered action attaining the max
             self._policy_shown = None
-        return UpdateRecord(self.step, i + 1, j + 1, r, k + 1, a_next, before, row[:], alpha_used,
-                            events, self.fp if fixed else None)  # fmt: skip
+            changed = self._policy[i] != greedy
+        return UpdateRecord(step, i + 1, j + 1, r, k + 1, a_next, before, row[:], alpha_used,
+                            events, fp if fixed else None, changed)  # fmt: skip
 
     # ----------------------------------------------------------------- checkpoints
     def config(self) -> dict:

@@ -20,9 +20,8 @@ task can model what its NXC program spends computing (docs/physics.md). Whatever
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from nxtsim.errors import ControllerError, LinkError
 
@@ -39,9 +38,11 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class StepRecord:
-    """What one Fig. 1 step did: the transition, the choice, and the learner's update."""
+class StepRecord(NamedTuple):
+    """What one Fig. 1 step did: the transition, the choice, and the learner's update.
+
+    Immutable, and a named tuple rather than a frozen dataclass: one is made per step (and per
+    robot in a batch), and a tuple is made several times faster."""
 
     step: int
     s: int
@@ -89,6 +90,8 @@ def call_task(task, method: str, *args):
 
 def checked_state(task, value, n_states: int) -> int:
     """``observe_state``'s answer as an int in 1..n_states, or a ControllerError saying why not."""
+    if type(value) is int and 1 <= value <= n_states:  # the common case, checked first
+        return value
     if not isinstance(value, bool) and hasattr(value, "__index__") and not isinstance(value, int):
         value = value.__index__()  # numpy integers
     where = f"{type(task).SOURCE}: {type(task).__name__}.observe_state()"
@@ -154,13 +157,9 @@ def learning_step(
         return StepRecord(
             step, s, a, sp, r, strategy, 0.0, learner.q[s - 1, a - 1], False, None, next_choice
         )
-    greedy_before = int(learner.policy[s - 1])
     update = learner.update(s, a, r, sp, next_choice[0] if sarsa else None)
-    changed = int(learner.policy[s - 1]) != greedy_before
-    return StepRecord(
-        step, s, a, sp, r, strategy, update.alpha, update.q_after[a - 1], changed, update,
-        next_choice,
-    )  # fmt: skip
+    return StepRecord(step, s, a, sp, r, strategy, update.alpha, update.q_sa,
+                      update.policy_changed, update, next_choice)  # fmt: skip
 
 
 def act_and_observe(task, brick, s: int, a: int, *, read_battery: bool = False,

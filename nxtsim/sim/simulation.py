@@ -28,6 +28,7 @@ from nxtsim.sim.world import World
 __all__ = ["Simulation", "SimBrick", "child_rng", "MAX_SEED"]
 
 MAX_SEED = 2**32 - 1  # seeds are 32-bit: larger ones are refused, never wrapped
+NOISE_BLOCK = 64  # motor-noise draws taken from the stream at once
 
 
 def child_rng(seed: int, purpose: str) -> np.random.Generator:
@@ -65,6 +66,13 @@ class SimBrick:
             for code, singles in OUTPUT_PORTS.items()
             if all(p in self._motors for p in singles)
         }
+        self._noise: list[float] = []  # the motor-noise stream's next draws, last first
+        # each sensor's read by port and Brick method, resolved once (every step reads them)
+        self._reads = {
+            method: {port: d.read for port, d in world.sensors.by_port.items()
+                     if d.READ_WITH == method}
+            for method in ("sensor", "sensor_us")
+        }  # fmt: skip
 
     # --------------------------------------------------------------- motors
     def _motors_of(self, port: int) -> list[Motor]:
@@ -89,7 +97,7 @@ class SimBrick:
         return motors
 
     def _power(self, port: int, power: int, sign: int) -> None:
-        if (
+        if not (type(power) is int and -100 <= power <= 100) and (  # the common case first
             not isinstance(power, (int, np.integer))
             or isinstance(power, bool)
             or not -100 <= power <= 100
@@ -98,9 +106,18 @@ class SimBrick:
                 f"power for {output_name(port)} must be an integer in -100..100, got {power!r}"
             )
         sigma = self._spec.motor_noise
+        command = self._world.command
         for m in self._motors_of(port):
-            noise = 1.0 + sigma * self._noise_rng.standard_normal() if sigma else 1.0
-            self._world.command(m, sign * int(power), MODE_ON, noise)
+            noise = 1.0 + sigma * self._next_noise() if sigma else 1.0
+            command(m, sign * int(power), MODE_ON, noise)
+
+    def _next_noise(self) -> float:
+        """The motor-noise stream's next standard normal: drawn in blocks, the same numbers in
+        the same order as one draw per command (numpy fills a block draw by draw)."""
+        noise = self._noise
+        if not noise:
+            noise.extend(reversed(self._noise_rng.standard_normal(NOISE_BLOCK).tolist()))
+        return noise.pop()
 
     def on_fwd(self, port: int, power: int) -> None:
         """Run the motor(s) on ``port`` forward at ``power`` % (NXC ``OnFwd``)."""
@@ -137,7 +154,9 @@ class SimBrick:
     # --------------------------------------------------------------- time
     def wait(self, ms: int) -> None:
         """Advance simulated time by ``ms`` milliseconds."""
-        if isinstance(ms, bool) or not isinstance(ms, (int, np.integer)) or ms < 0:
+        if not (type(ms) is int and ms >= 0) and (  # the common case first
+            isinstance(ms, bool) or not isinstance(ms, (int, np.integer)) or ms < 0
+        ):
             raise PortError(f"wait needs a whole number of milliseconds >= 0, got {ms!r}")
         self._world.advance(ms)
 
@@ -149,11 +168,13 @@ class SimBrick:
     def sensor(self, port: int) -> int:
         """The sensor on ``port`` as NXC's ``Sensor()`` reads it: a touch sensor 1 pressed,
         0 released; a light sensor its light in percent (0..100)."""
-        return self._sensor_on(port, "sensor").read()
+        read = self._reads["sensor"].get(port) if type(port) is int else None
+        return read() if read is not None else self._sensor_on(port, "sensor").read()
 
     def sensor_us(self, port: int) -> int:
         """The ultrasonic sensor: integer cm, ``US_NO_ECHO`` (255) when there is no echo."""
-        return self._sensor_on(port, "sensor_us").read()
+        read = self._reads["sensor_us"].get(port) if type(port) is int else None
+        return read() if read is not None else self._sensor_on(port, "sensor_us").read()
 
     def _sensor_on(self, port: int, method: str) -> Sensor:
         device = self._world.sensors.get(port) if isinstance(port, int) else None

@@ -7,8 +7,13 @@ axis). On a real brick it is set up as ``SWITCH`` in ``BOOLEAN`` mode: the raw A
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from nxtsim.robot.spec import RobotSpec
 from nxtsim.sim.devices.base import MAX_RAW, SENSOR_MODE_BOOLEAN, InputValues, Sensor
+
+if TYPE_CHECKING:
+    from nxtsim.sim.world import World
 
 __all__ = [
     "TouchSensor",
@@ -34,10 +39,10 @@ class TouchSensor(Sensor):
     def ports(cls, spec: RobotSpec) -> tuple[int, ...]:
         return (spec.left_bumper, spec.right_bumper)
 
-    @property
-    def side(self) -> int:
-        """0 for the left bumper switch, 1 for the right one."""
-        return 0 if self.port == self.world.spec.left_bumper else 1
+    def __init__(self, port: int, world: World):
+        super().__init__(port, world)
+        #: 0 for the left bumper switch, 1 for the right one (fixed by the wiring)
+        self.side = 0 if port == world.spec.left_bumper else 1
 
     def read(self) -> int:
         return self.world.bumpers()[self.side]

@@ -55,6 +55,8 @@ class Ultrasonic(Sensor):
         n = spec.sonar_rays
         self.ray_angles = [(-half + 2 * half * i / (n - 1)) if n > 1 else 0.0 for i in range(n)]
         self.cos_max_incidence = math.cos(math.radians(spec.sonar_max_incidence_deg))
+        self.origin = (spec.sonar_x_cm, spec.sonar_y_cm)  # the rays' start, body frame, cm
+        self.reach_cm = spec.sonar_range_cm + RAY_MARGIN_CM  # how far the rays are cast, cm
         self.last_sample_ms: float | None = None
         self.held = self.NO_ECHO
 
@@ -87,21 +89,16 @@ class Ultrasonic(Sensor):
         now = world.time_ms
         if not self.due(now):
             return self.held
-        spec = self.spec
-        reach = spec.sonar_range_cm + RAY_MARGIN_CM
-        echoes = []
-        for a in self.ray_angles:
-            hit = world.cast_ray((spec.sonar_x_cm, spec.sonar_y_cm), a, reach)
-            if hit is not None:
-                echoes.append(hit)
-        return self.measure(echoes, self.sample_ms(now))
+        cast, origin, reach = world.cast_ray, self.origin, self.reach_cm
+        hits = [cast(origin, a, reach) for a in self.ray_angles]
+        return self.measure([h for h in hits if h is not None], self.sample_ms(now))
 
     def measure(self, echoes: list[tuple[float, float]], now_ms: float) -> int:
         """A new reading from ``echoes``: (distance cm, cos of incidence) per ray that hit."""
         s = self.spec
         heard = [d for d, cos_inc in echoes if cos_inc >= self.cos_max_incidence]
         rng = self.rng
-        u = rng.random(2)
+        u = rng.random(2).tolist()
         if not heard or u[0] < s.sonar_dropout:
             value = self.NO_ECHO
         else:
