@@ -119,29 +119,36 @@ def run_batch(options: Sequence[RunOptions], on_step: Callable[[BatchStep], None
 
 
 def _loop(cls, tasks, bricks, sims, batch: BatchLearner, trackers, views, n_steps, on_step):
-    """Fig. 1 for every robot, ``n_steps`` times: choose all, act each, update all, log each."""
-    N = len(tasks)
-    s = np.array([first_state(t, b) for t, b in zip(tasks, bricks, strict=True)], dtype=np.int64)
+    """Fig. 1 for every robot, ``n_steps`` times: choose all, act each, update all, log each.
+
+    The per-robot parts run on Python lists (one conversion of each array a step); no battery
+    read: each log row reads its Simulation's battery itself, and a read changes nothing."""
+    robots = list(zip(tasks, bricks, strict=True))
+    s = [first_state(t, b) for t, b in robots]
     sarsa = batch.algorithm == "sarsa"
     if sarsa:
-        a, labels = batch.select(s)
+        a, labels = batch.select(np.array(s, dtype=np.int64))
     for step in range(1, n_steps + 1):
         if not sarsa:
-            a, labels = batch.select(s)
-        sp = np.empty(N, dtype=np.int64)
-        r = np.empty(N)
-        for n in range(N):
-            sp[n], r[n] = act_and_observe(tasks[n], bricks[n], int(s[n]), int(a[n]),
-                                          read_battery=True)  # fmt: skip
-        a_next, next_labels = batch.select(sp) if sarsa else (None, None)
-        alpha, q_sa, changed = batch.update(s, a, r, sp, a_next)
-        for n in range(N):
-            choice = (int(a_next[n]), next_labels[n]) if sarsa else None
-            rec = StepRecord(step, int(s[n]), int(a[n]), int(sp[n]), float(r[n]), labels[n],
-                             float(alpha[n]), float(q_sa[n]), bool(changed[n]), None, choice)  # fmt: skip
-            trackers[n].observe(rec, views[n])
+            a, labels = batch.select(np.array(s, dtype=np.int64))
+        actions = a.tolist()
+        moved = [act_and_observe(t, b, s_n, a_n) for (t, b), s_n, a_n
+                 in zip(robots, s, actions, strict=True)]  # fmt: skip
+        sp = [m[0] for m in moved]
+        r = [m[1] for m in moved]
+        sp_array = np.array(sp, dtype=np.int64)
+        a_next, next_labels = batch.select(sp_array) if sarsa else (None, None)
+        alpha, q_sa, changed = batch.update(np.array(s, dtype=np.int64), a, np.array(r), sp_array,
+                                            a_next)  # fmt: skip
+        alpha, q_sa, changed = alpha.tolist(), q_sa.tolist(), changed.tolist()
+        next_actions = a_next.tolist() if sarsa else None
+        for n, tracker in enumerate(trackers):
+            choice = (next_actions[n], next_labels[n]) if sarsa else None
+            rec = StepRecord(step, s[n], actions[n], sp[n], r[n], labels[n], alpha[n], q_sa[n],
+                             changed[n], None, choice)  # fmt: skip
+            tracker.observe(rec, views[n])
             if on_step is not None:
-                on_step(BatchStep(n, rec, sims[n], bricks[n], trackers[n].text))
+                on_step(BatchStep(n, rec, sims[n], bricks[n], tracker.text))
         s = sp
         if sarsa:
             a, labels = a_next, next_labels

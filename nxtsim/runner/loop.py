@@ -77,7 +77,7 @@ class RunLoop:
     learner: Any = None
     tracker: Any = None  # a summary.PolicyTracker for a learning run
     learn: bool = True
-    battery_every: int = 1  # steps between battery reads
+    battery_every: int = 1  # steps between battery reads (0: none)
     program_time: bool = True  # wait the task's PROGRAM_TIME_MS (simulated bricks only)
     done: int = 0
 
@@ -103,6 +103,7 @@ class RunLoop:
 
         self.done = self.start - 1
         task, learner, brick, tracker = self.task, self.learner, self.brick, self.tracker
+        battery_every, row_tail = self.battery_every, self.row_tail
         s = first_state(task, brick)
         sarsa = learner.algorithm == "sarsa"
         choice = learner.select_action(s) if sarsa else None
@@ -115,11 +116,11 @@ class RunLoop:
                 step,
                 choice=choice,
                 learn=self.learn,
-                read_battery=step % self.battery_every == 0,
+                read_battery=battery_every > 0 and step % battery_every == 0,
                 program_time=self.program_time,
             )
             tracker.observe(rec, learner)
-            row = learning_row(rec, brick.current_tick(), tracker.text, self.row_tail())
+            row = learning_row(rec, brick.current_tick(), tracker.text, row_tail())
             self._emit(StepEvent(step, rec, learner, tracker.policy, tracker.text, row))
             choice = rec.next_choice
             s = rec.sp

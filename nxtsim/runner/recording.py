@@ -9,7 +9,9 @@ controller made, with the wheels of the configured wiring (``RobotSpec.left_moto
 
 from __future__ import annotations
 
-__all__ = ["RecordingBrick", "log_tail"]
+from collections.abc import Callable
+
+__all__ = ["RecordingBrick", "log_tail", "tail_writer"]
 
 
 class RecordingBrick:
@@ -61,28 +63,41 @@ def _text(v) -> str:
     return "" if v is None else str(v)
 
 
+def tail_writer(brick: RecordingBrick, sim, spec) -> Callable[[], str]:
+    """:func:`log_tail` of ``brick``, ``sim`` and ``spec`` as a function of no arguments, with
+    what does not change during a run (the motors, the bumper ports, the world) looked up once:
+    the run loop calls it every step."""
+    if sim is None:
+        return lambda: log_tail(brick, None, spec)
+    spec, world = sim.spec, sim.world
+    left_motor, right_motor = world.left_motor, world.right_motor  # spec's left and right wheels
+    left_port, right_port = spec.left_bumper, spec.right_bumper
+    bumpers, battery, pose = world.bumpers, world.battery, world.pose
+
+    def tail() -> str:
+        sensors = list(brick.sensors)
+        sensors[left_port], sensors[right_port] = bumpers()
+        x, y, h = pose()
+        s1, s2, s3, s4 = sensors
+        return (
+            f"{left_motor.rotation_count()},{right_motor.rotation_count()},"
+            f"{'' if s1 is None else str(s1)},{'' if s2 is None else str(s2)},"
+            f"{'' if s3 is None else str(s3)},{'' if s4 is None else str(s4)},"
+            f"{battery.level_mv()},{x:.2f},{y:.2f},{h:.2f}"
+        )
+
+    return tail
+
+
 def log_tail(brick: RecordingBrick, sim, spec) -> str:
     """The steps.csv columns enc_left..heading_deg of the step just done, as CSV text.
 
     ``sim`` is the Simulation (None on a real brick); ``spec`` the RobotSpec of the wiring."""
     if sim is not None:
-        spec = sim.spec
-        enc_l = sim.brick.motor_rotation_count(spec.left_motor)
-        enc_r = sim.brick.motor_rotation_count(spec.right_motor)
-        sensors = list(brick.sensors)
-        left, right = sim.world.bumpers()
-        sensors[spec.left_bumper] = left
-        sensors[spec.right_bumper] = right
-        battery = sim.world.battery.level_mv()
-        x, y, h = sim.world.pose()
-        pose = f"{x:.2f},{y:.2f},{h:.2f}"
-    else:
-        enc_l = brick.counts.get(spec.left_motor)
-        enc_r = brick.counts.get(spec.right_motor)
-        sensors = brick.sensors
-        battery = brick.battery
-        pose = ",,"
+        return tail_writer(brick, sim, spec)()
+    sensors = brick.sensors
     return (
-        f"{_text(enc_l)},{_text(enc_r)},{_text(sensors[0])},{_text(sensors[1])},"
-        f"{_text(sensors[2])},{_text(sensors[3])},{_text(battery)},{pose}"
+        f"{_text(brick.counts.get(spec.left_motor))},{_text(brick.counts.get(spec.right_motor))},"
+        f"{_text(sensors[0])},{_text(sensors[1])},{_text(sensors[2])},{_text(sensors[3])},"
+        f"{_text(brick.battery)},,,"
     )

@@ -40,7 +40,7 @@ from nxtsim.runner.hooks import DebugSink, HookSink
 from nxtsim.runner.loop import RunLoop, StopOnSignal, StopRun
 from nxtsim.runner.options import RunOptions, make_learner, resume_options
 from nxtsim.runner.outfiles import lock_run_folder, prepare_out_folder, write_atomic, write_failed
-from nxtsim.runner.recording import RecordingBrick, log_tail
+from nxtsim.runner.recording import RecordingBrick, tail_writer
 from nxtsim.runner.resume import (
     check_extent,
     checked_checkpoint,
@@ -95,6 +95,15 @@ def _new_run_dir(name: str) -> Path:
         if not p.exists():
             return p
     raise RunError("cannot find a free folder name under runs/")  # pragma: no cover
+
+
+def _battery_every(target: RunTarget) -> int:
+    """Steps between the controller-side battery reads of the log's battery column: none on the
+    Simulation's own brick (the log reads the Simulation's battery, and a read changes nothing),
+    every step on another brick over a Simulation, every ``BATTERY_EVERY_REAL`` on a real one."""
+    if target.sim is None:
+        return BATTERY_EVERY_REAL
+    return 0 if target.brick is target.sim.brick else 1
 
 
 def _exploit_learner(opts: RunOptions, task_cls, learner):
@@ -281,13 +290,13 @@ class _Run:
             brick=recording,
             start=start,
             n_steps=self.n_steps,
-            row_tail=lambda: log_tail(recording, target.sim, target.spec),
+            row_tail=tail_writer(recording, target.sim, target.spec),
             sinks=sinks,
             stop=stop,
             learner=learner,
             tracker=PolicyTracker(learner, self.cls.EXPECTED_POLICY) if learner else None,
             learn=not self.opts.exploit,
-            battery_every=1 if target.sim is not None else BATTERY_EVERY_REAL,
+            battery_every=_battery_every(target),
             program_time=target.sim is not None,
         )
         t0 = time.perf_counter()
