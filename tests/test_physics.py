@@ -209,6 +209,24 @@ def test_unattached_ports_are_clear_errors():
         b.off(42)
 
 
+def test_motor_noise_is_one_draw_per_command_in_order():
+    """Each motor command takes the next standard normal of the seed's motor-noise stream (the
+    brick draws them in blocks: the numbers and their order are those of one draw per command)."""
+    from nxtsim.sim.simulation import child_rng
+
+    sim = nxtsim.Simulation(seed=3)
+    b, sigma = sim.brick, sim.spec.motor_noise
+    expected = child_rng(3, "motor-noise")
+    for k in range(150):  # past more than one block
+        port, motor = ((OUT_C, sim.world.left_motor), (OUT_B, sim.world.right_motor))[k % 2]
+        (b.on_fwd if k % 3 else b.on_rev)(port, 20 + k % 80)
+        assert motor.noise_factor == 1.0 + sigma * expected.standard_normal(), k
+        if k % 7 == 0:
+            b.off(port)  # draws nothing
+            assert b.sensor(S3) == sim.world.sensors.get(S3).read()  # the port table's device
+            assert 0 <= b.sensor_us(S4) <= 255
+
+
 def test_battery_reads_millivolts_and_drains():
     sim = nxtsim.Simulation(seed=0)
     b = sim.brick

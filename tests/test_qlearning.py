@@ -69,6 +69,23 @@ def test_policy_stays_on_tie_and_moves_to_lowest_max():
     assert ln.v[1] == 0.0
 
 
+@pytest.mark.parametrize("arithmetic", ["fixed", "float"])
+def test_update_record_says_what_the_tables_show(arithmetic):
+    """``policy_changed`` and ``q_sa`` (what the run loop reads) agree with the learner's tables
+    over many random updates, ties and moves of the greedy action included."""
+    ln = Learner(3, 3, arithmetic=arithmetic, rng=np.random.default_rng(0), initial_policy=2)
+    rng = np.random.default_rng(5)
+    moves = 0
+    for _ in range(400):
+        s, a, sp = (int(x) for x in rng.integers(1, 4, 3))
+        before = ln.policy.tolist()
+        rec = ln.update(s, a, float(rng.choice([1.0, 0.1, 0.0, -0.2, -0.7])), sp)
+        assert rec.policy_changed == (ln.policy.tolist() != before)
+        assert rec.q_sa == rec.q_after[a - 1] == ln.q[s - 1, a - 1]
+        moves += rec.policy_changed
+    assert 10 < moves < 390  # both kinds of update were seen
+
+
 def test_sarsa_uses_q_of_next_action():
     ln = Learner(2, 2, arithmetic="float", algorithm="sarsa", rng=np.random.default_rng(0))
     ln.update(2, 1, 1.0, 2, a_next=1)  # Q(s2,a1) = 0.02
