@@ -57,9 +57,11 @@ def _select(keys, position, policy, counts, s, e0, e1, out_a, out_kind):
 @njit(cache=True)
 def _update(Qi, Qf, V_i, V_f, policy, counts, freq, s, a, sp, a_next, sarsa, r_i, r_f, fixed,
             alpha_i, alpha_f, inverse_visits, gamma_fp, gamma, fp, bits, out_alpha, out_ov,
-            out_changed):  # fmt: skip
+            out_changed, out_fixed, out_float):  # fmt: skip
     """Eq. (10) or (9) for every learner n on (s[n], a[n], r[n], sp[n]) (0-based), then V(s),
-    Policy(s), the counts; the alpha used, the overflow count and whether Policy(s) moved."""
+    Policy(s), the counts; the alpha used, the overflow count and whether Policy(s) moved; and
+    Q(s, a) before, the target and Q(s, a) after (fixed point: ``out_fixed[:, n]``) or Q(s, a)
+    after (float: ``out_float[n]``)."""
     N, A = counts.shape[0], counts.shape[2]
     qi, qf = Qi.reshape(-1), Qf.reshape(-1)
     for n in range(N):
@@ -71,15 +73,17 @@ def _update(Qi, Qf, V_i, V_f, policy, counts, freq, s, a, sp, a_next, sarsa, r_i
         if fixed:
             al = fp // visits if inverse_visits else alpha_i
             target = Qi[n, ki, a_next[n]] if sarsa else V_i[n, ki]
+            out_fixed[0, n], out_fixed[1, n] = Qi[n, si, ai], target
             new, ov = update_fixed(Qi[n, si, ai], r_i[n], target, al, gamma_fp, fp, bits)
-            Qi[n, si, ai] = new
+            Qi[n, si, ai] = out_fixed[2, n] = new
             V_i[n, si], p = greedy_after(qi, base, A, policy[n, si])
             out_alpha[n] = al / fp
             out_ov[n] = ov
         else:
             alf = 1.0 / visits if inverse_visits else alpha_f
             target_f = Qf[n, ki, a_next[n]] if sarsa else V_f[n, ki]
-            Qf[n, si, ai] = update_float(Qf[n, si, ai], r_f[n], target_f, alf, gamma)
+            Qf[n, si, ai] = out_float[n] = update_float(Qf[n, si, ai], r_f[n], target_f, alf,
+                                                         gamma)  # fmt: skip
             V_f[n, si], p = greedy_after(qf, base, A, policy[n, si])
             out_alpha[n] = alf
         out_changed[n] = p != policy[n, si]
@@ -118,6 +122,7 @@ class BatchLearner:
         self._dummy = np.zeros((1, self.S, self.A), dtype=np.float64 if self.fixed else np.int64)
         self._dummy_v = np.zeros((1, self.S), dtype=self._dummy.dtype)
         self._r_fixed: dict[float, int] = {}
+        self._zeros = np.zeros(self.n, dtype=np.int64)  # read only: the unused int arguments
 
     def select(self, s: np.ndarray) -> tuple[np.ndarray, list[str]]:
         """(1-based actions, strategy labels) for the learners in states ``s`` (1-based)."""
@@ -125,36 +130,39 @@ class BatchLearner:
         kind = np.empty(self.n, dtype=np.int64)
         _select(self.keys, self.position, self.policy, self.counts, np.asarray(s, dtype=np.int64)
                 - 1, self.e0, self.e1, a, kind)  # fmt: skip
-        return a + 1, [KIND_LABELS.get(int(k), LEAST_EXPLORED) for k in kind]
+        return a + 1, [KIND_LABELS.get(k, LEAST_EXPLORED) for k in kind.tolist()]
 
     def update(self, s, a, r, sp, a_next=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Fig. 1's update of every learner; returns (alpha used, Q(s, a) after in reward units,
         whether Policy(s) changed), one entry per learner."""
+        n = self.n
         s0, a0, sp0 = (np.asarray(x, dtype=np.int64) - 1 for x in (s, a, sp))
         sarsa = self.algorithm == "sarsa"
         if sarsa and a_next is None:
             raise RunError("SARSA needs the next actions a_next in update()")
-        an0 = np.asarray(a_next, dtype=np.int64) - 1 if sarsa else np.zeros(self.n, dtype=np.int64)
+        an0 = np.asarray(a_next, dtype=np.int64) - 1 if sarsa else self._zeros
         r_f = np.asarray(r, dtype=np.float64)
         self.step += 1
         sched = self.template.alpha_schedule
         alpha_i = 0 if self.inverse or not self.fixed else sched.alpha_fixed(self.step, 1, self.fp)
         alpha_f = 0.0 if self.inverse or self.fixed else sched.alpha(self.step, 1)
-        r_i = np.array([self._to_fixed(x) for x in r_f] if self.fixed else [0] * self.n,
-                       dtype=np.int64)  # fmt: skip
-        before = self.Q[np.arange(self.n), s0].copy()
-        targets = self.Q[np.arange(self.n), sp0, an0] if sarsa else self.V[np.arange(self.n), sp0]
-        out_alpha, out_ov = np.empty(self.n), np.zeros(self.n, dtype=np.int64)
-        changed = np.empty(self.n, dtype=np.bool_)
+        r_i = (np.array([self._to_fixed(x) for x in r_f.tolist()], dtype=np.int64) if self.fixed
+               else self._zeros)  # fmt: skip
+        out_alpha, out_ov = np.empty(n), np.zeros(n, dtype=np.int64)
+        changed = np.empty(n, dtype=np.bool_)
+        out_fixed, out_float = np.empty((3, n), dtype=np.int64), np.empty(n)
         Qi, Qf = (self.Q, self._dummy) if self.fixed else (self._dummy, self.Q)
         Vi, Vf = (self.V, self._dummy_v) if self.fixed else (self._dummy_v, self.V)
         _update(Qi, Qf, Vi, Vf, self.policy, self.counts, self.freq, s0, a0, sp0, an0, sarsa, r_i,
                 r_f, self.fixed, alpha_i, alpha_f, self.inverse, self.template.gamma_fp,
-                self.template.gamma, self.fp, self.template.bits, out_alpha, out_ov, changed)  # fmt: skip
-        for n in np.flatnonzero(out_ov):  # rare: the events in the scalar learner's words
-            self._record_overflows(int(n), before[n], int(targets[n]), int(r_i[n]), s0, a0)
-        q_sa = self.Q[np.arange(self.n), s0, a0]
-        return out_alpha, q_sa / self.fp if self.fixed else q_sa.copy(), changed
+                self.template.gamma, self.fp, self.template.bits, out_alpha, out_ov, changed,
+                out_fixed, out_float)  # fmt: skip
+        if not self.fixed:
+            return out_alpha, out_float, changed
+        for k in np.flatnonzero(out_ov):  # rare: the events in the scalar learner's words
+            self._record_overflows(int(k), int(out_fixed[0, k]), int(out_fixed[1, k]),
+                                   int(r_i[k]), s0, a0)  # fmt: skip
+        return out_alpha, out_fixed[2] / self.fp, changed
 
     def _to_fixed(self, r: float) -> int:
         got = self._r_fixed.get(r)
@@ -162,11 +170,11 @@ class BatchLearner:
             got = self._r_fixed[r] = to_fixed(r, self.fp)
         return got
 
-    def _record_overflows(self, n, row_before, target, r_fp, s0, a0) -> None:
+    def _record_overflows(self, n, q_before, target, r_fp, s0, a0) -> None:
         si, ai = int(s0[n]), int(a0[n])
         visits = int(self.counts[n, si, ai])
         al = self.template.alpha_schedule.alpha_fixed(self.step, visits, self.fp)
-        _, events, _ = q_update_fixed_terms(int(row_before[ai]), r_fp, target, al,
+        _, events, _ = q_update_fixed_terms(q_before, r_fp, target, al,
                                             self.template.gamma_fp, self.fp, self.template.bits)  # fmt: skip
         self.overflow_events[n].extend(
             {"step": self.step, "state": si + 1, "action": ai + 1, **o.as_dict()} for o in events

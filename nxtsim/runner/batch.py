@@ -126,11 +126,12 @@ def _loop(cls, tasks, bricks, sims, batch: BatchLearner, trackers, views, n_step
     robots = list(zip(tasks, bricks, strict=True))
     s = [first_state(t, b) for t, b in robots]
     sarsa = batch.algorithm == "sarsa"
+    s_array = np.array(s, dtype=np.int64)
     if sarsa:
-        a, labels = batch.select(np.array(s, dtype=np.int64))
+        a, labels = batch.select(s_array)
     for step in range(1, n_steps + 1):
         if not sarsa:
-            a, labels = batch.select(np.array(s, dtype=np.int64))
+            a, labels = batch.select(s_array)
         actions = a.tolist()
         moved = [act_and_observe(t, b, s_n, a_n) for (t, b), s_n, a_n
                  in zip(robots, s, actions, strict=True)]  # fmt: skip
@@ -138,8 +139,7 @@ def _loop(cls, tasks, bricks, sims, batch: BatchLearner, trackers, views, n_step
         r = [m[1] for m in moved]
         sp_array = np.array(sp, dtype=np.int64)
         a_next, next_labels = batch.select(sp_array) if sarsa else (None, None)
-        alpha, q_sa, changed = batch.update(np.array(s, dtype=np.int64), a, np.array(r), sp_array,
-                                            a_next)  # fmt: skip
+        alpha, q_sa, changed = batch.update(s_array, a, np.array(r), sp_array, a_next)
         alpha, q_sa, changed = alpha.tolist(), q_sa.tolist(), changed.tolist()
         next_actions = a_next.tolist() if sarsa else None
         for n, tracker in enumerate(trackers):
@@ -149,6 +149,6 @@ def _loop(cls, tasks, bricks, sims, batch: BatchLearner, trackers, views, n_step
             tracker.observe(rec, views[n])
             if on_step is not None:
                 on_step(BatchStep(n, rec, sims[n], bricks[n], tracker.text))
-        s = sp
+        s, s_array = sp, sp_array
         if sarsa:
             a, labels = a_next, next_labels
