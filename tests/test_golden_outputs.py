@@ -3,8 +3,8 @@
 ``golden_outputs.json`` holds the SHA-256 of every deterministic file of a few runs (``steps.csv``,
 ``summary.json``, ``checkpoint.json``, the Octave ``<task>.log``), of the rows and summaries of a
 batch, and of a small ``nxtsim reproduce`` report, as this platform's pymunk and numpy make them.
-A change meant to alter the outputs (a new physics default, say) says so in the changelog and
-records new digests: ``NXTSIM_UPDATE_GOLDEN=1 python -m pytest tests/test_golden_outputs.py``.
+A change meant to alter the outputs (a new physics default, say) says so in its commit message
+and records new digests: ``NXTSIM_UPDATE_GOLDEN=1 python -m pytest tests/test_golden_outputs.py``.
 With other pymunk or numpy versions than those recorded the test is skipped (their floating point
 may differ in the last bit, and a digest shows nothing but that).
 """
