@@ -18,6 +18,7 @@ from nxtsim import OUT_B, OUT_BC, OUT_C, S2, S3, S4
 from nxtsim.errors import LinkError, PortError, RunError
 from nxtsim.link.emulator import EmulatedNxt, EmulatorServer, parse_fault
 from nxtsim.link.serial_brick import SerialBrick, connect, parse_brick_spec
+from nxtsim.robot.brick import US_NO_ECHO
 
 SCALE = 20.0  # the emulated brick runs 20 x real time, SerialBrick paces to match
 
@@ -114,7 +115,11 @@ def test_brick_api_drives_the_simulated_robot(served) -> None:
         # the encoders agree with the distance (sampled at the step's start, as the robot moves)
         cm = (left + right) / 2 / 360 * math.pi * s.sim.spec.wheel_diameter_cm
         assert abs(cm - (y1 - y0)) < 6
-        assert b.sensor_us(S4) < d0 - 8
+        d1 = b.sensor_us(S4)
+        if d1 == US_NO_ECHO:  # seed 0's 4th sonar sample is a modelled dropout (sonar_dropout),
+            b.wait(60)  # which a loaded machine's pacing can make this read return: the next one
+            d1 = b.sensor_us(S4)
+        assert d1 < d0 - 8
         b.reset_rotation_count(OUT_BC)
         assert b.motor_rotation_count(OUT_B) == 0 == b.motor_rotation_count(OUT_C)
         for _ in range(8):
