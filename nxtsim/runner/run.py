@@ -98,9 +98,8 @@ def _new_run_dir(name: str) -> Path:
 
 
 def _battery_every(target: RunTarget) -> int:
-    """Steps between the controller-side battery reads of the log's battery column: none on the
-    Simulation's own brick (the log reads the Simulation's battery, and a read changes nothing),
-    every step on another brick over a Simulation, every ``BATTERY_EVERY_REAL`` on a real one."""
+    """Steps between battery reads for the log: none on the Simulation's own brick (the log reads
+    its battery), 1 on another brick over a Simulation, ``BATTERY_EVERY_REAL`` on a real one."""
     if target.sim is None:
         return BATTERY_EVERY_REAL
     return 0 if target.brick is target.sim.brick else 1
