@@ -97,7 +97,8 @@ def chipmunk_contact_substep_s(arena: str = "A") -> float:
     sim = Simulation(arena=arena, seed=0)
     world = sim.world
     x0, y0, x1, y1 = sim.arena.bounds
-    sim.place_robot(0.5 * (x0 + x1), y1 - world.hull_radius_cm - 2.0, 90.0)  # facing the wall
+    gap = world.spec.bumper_x_cm + 3.0  # cm from the axle to the wall ahead: the bar 3 cm off it
+    sim.place_robot(0.5 * (x0 + x1), y1 - gap, 90.0)  # facing the wall
     sim.brick.on_fwd(OUT_BC, 80)
     sim.brick.wait(PRESS_MS)
     if not _touches(world):
