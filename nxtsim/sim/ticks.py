@@ -45,7 +45,7 @@ from nxtsim.sim.chipmunk_state import (
 )
 from nxtsim.sim.freesolver import free_tick, joint_constants, lay_drive, read_body, write_body
 
-__all__ = ["TickRunner", "motor_plan", "run_ticks"]
+__all__ = ["TickRunner", "compiled_entry", "motor_plan", "run_motors", "run_ticks"]
 
 
 @intrinsic
@@ -171,6 +171,37 @@ def run_ticks(words, stamps, step, space_ptr, iterations, dt, plan, geometry, tr
     out[0], out[1] = free, 1.0 if last_free else 0.0
 
 
+@njit(cache=True, error_model="numpy")
+def run_motors(t, end, physics_ms, tgt_l, tau_l, sl, ang_l, tgt_r, tau_r, sr, ang_r, try_free,
+               was_free, fixed, addresses, plan, words, stamps, geometry, out):  # fmt: skip
+    """:func:`motor_plan` from ``t`` to ``end`` ms, then :func:`run_ticks` through its ticks, in
+    one compiled call: a run's fixed cost is one call, with its arguments unboxed once.
+
+    The lags as in :func:`motor_plan` (each wheel's target deg/s, time constant ms, speed deg/s,
+    angle deg); ``fixed``: (tick ms, substep ms, cm per wheel degree, 1 / track cm, substep s);
+    ``addresses``: (``cpSpaceStep``, the space, its iterations); the rest as in :func:`run_ticks`.
+    ``out`` gets (ticks, t, physics_ms, left speed, right speed, left angle, right angle, ticks
+    run free, 1 if the last substep ran free).
+    """
+    count, t, physics_ms, sl, sr, ang_l, ang_r = motor_plan(
+        t, end, fixed[0], fixed[1], physics_ms, (tgt_l, tau_l, sl, ang_l), (tgt_r, tau_r, sr, ang_r),
+        fixed[2], fixed[3], plan,
+    )  # fmt: skip
+    run_ticks(words, stamps, addresses[0], addresses[1], addresses[2], fixed[4], plan[:count],
+              geometry, try_free, was_free, out[7:])  # fmt: skip
+    out[0], out[1], out[2], out[3], out[4], out[5], out[6] = count, t, physics_ms, sl, sr, ang_l, ang_r
+
+
+def compiled_entry(function, *args):
+    """The compiled version of the numba ``function`` for ``args`` (compiled or loaded now):
+    called directly, it skips the dispatcher's typing of each argument (~0.5 us a call with
+    tuples among them). Later calls must pass arguments of the same types."""
+    function(*args)
+    signature = tuple(function.typeof_pyval(a) for a in args)
+    compiled = function.overloads.get(signature)
+    return function if compiled is None else compiled.entry_point
+
+
 class TickRunner:
     """:func:`run_ticks` bound to one world's Chipmunk structs, outline and clearance grid."""
 
@@ -189,19 +220,27 @@ class TickRunner:
         self._space_ptr = int(_ffi.cast("uintptr_t", c_space))
         self._iterations = space.iterations
         self._words = None
-        self.out = np.zeros(2)
+        self._addresses = np.array([self._step, self._space_ptr, self._iterations], dtype=np.int64)
+        self._drive = run_motors  # compiled_entry's, once the joints are bound
 
     def bind_joints(self, wheels, caster) -> None:
         """Use these joints (the world recreates them when the robot is placed)."""
         joints = tuple(joint_words(j._constraint) for j in (*wheels, caster))
         self._words = (*self._bodies, *joints, self._space)
 
-    def run(
-        self, plan: np.ndarray, dt: float, try_free: bool = True, was_free: bool = False
-    ) -> tuple[int, bool]:
-        """Run the ticks of ``plan`` (:func:`run_ticks`): (ticks run free, whether the last
-        substep did)."""
-        out = self.out
-        run_ticks(self._words, self._stamps, self._step, self._space_ptr, self._iterations, dt,
-                  plan, self._geometry, try_free, was_free, out)  # fmt: skip
-        return int(out[0]), bool(out[1])
+    def bind_motors(self, fixed: np.ndarray, plan: np.ndarray, out: np.ndarray) -> None:
+        """Compile (or load) :func:`run_motors` for :meth:`drive` with these constants (see
+        there), an empty run."""
+        self._drive = compiled_entry(
+            run_motors, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, True, False, fixed,
+            self._addresses, plan, self._words, self._stamps, self._geometry, out,
+        )  # fmt: skip
+
+    def drive(self, t: float, end: float, physics_ms: float, left: tuple, right: tuple,
+              try_free: bool, was_free: bool, fixed: np.ndarray, plan: np.ndarray,
+              out: np.ndarray) -> None:  # fmt: skip
+        """Work out the motor ticks from ``t`` to ``end`` ms and run them (:func:`run_motors`,
+        whose arguments these are): ``left``, ``right`` each wheel's (target deg/s, time
+        constant ms, speed deg/s, angle deg), as floats."""
+        self._drive(t, end, physics_ms, *left, *right, try_free, was_free, fixed,
+                    self._addresses, plan, self._words, self._stamps, self._geometry, out)  # fmt: skip

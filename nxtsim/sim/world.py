@@ -85,7 +85,10 @@ class World(WorldSensing):
                 self.body.center_of_gravity, self.clearance,
             )  # fmt: skip
             self._solver.bind_joints(self.wheel_joints, self._caster)
-            self._solver.run(self._plan[:0], self._substep_s, True, False)  # compiled now
+            self._fixed = np.array([self._tick_ms, self._substep_ms, self._deg_to_cm,
+                                    self._per_track, self._substep_s])  # fmt: skip
+            self._out = np.zeros(9)  # what a run gives back (:func:`~.ticks.run_motors`)
+            self._solver.bind_motors(self._fixed, self._plan, self._out)  # compiled now
         # compiled (or loaded) now, not in the first step: an emulated brick's clock runs on
         motor_plan(0.0, 0.0, self._tick_ms, self._substep_ms, 0.0, (0.0,) * 4, (0.0,) * 4,
                    self._deg_to_cm, self._per_track, self._plan)  # fmt: skip
@@ -290,7 +293,8 @@ class World(WorldSensing):
         The battery voltage, the wheels' target speeds and lags are worked out once; each motor
         tick then runs the exact first-order lag (see :class:`~nxtsim.sim.devices.Motor`), which
         gives the tick's mean wheel speeds (:func:`~.ticks.motor_plan`), and :meth:`_move` moves
-        the chassis through the ticks.
+        the chassis through the ticks; on the fast path both in one compiled call
+        (:meth:`~.ticks.TickRunner.drive`).
         """
         left, right, battery = self.left_motor, self.right_motor, self.battery
         current = battery.current_a((left, right))
@@ -299,13 +303,23 @@ class World(WorldSensing):
         if len(plan) < ms / self._tick_ms + 3:  # the most ticks ms can hold
             plan = self._plan = np.empty((int(ms / self._tick_ms) + 3, 3))
         (tgt_l, tau_l), (tgt_r, tau_r) = left.lag(volts), right.lag(volts)
-        count, self.time_ms, self._physics_ms, sl, sr, ang_l, ang_r = motor_plan(
-            self.time_ms, self.time_ms + ms, self._tick_ms, self._substep_ms, self._physics_ms,
-            (float(tgt_l), float(tau_l), left.speed_dps, left.angle_deg),
-            (float(tgt_r), float(tau_r), right.speed_dps, right.angle_deg), self._deg_to_cm,
-            self._per_track, plan,
-        )  # numba compiles one version for these types: floats, whatever the spec holds
-        self._move(plan[:count])
+        lag_l = (float(tgt_l), float(tau_l), left.speed_dps, left.angle_deg)
+        lag_r = (float(tgt_r), float(tau_r), right.speed_dps, right.angle_deg)
+        if self.fast_path and self._solver is not None:
+            self._solver.drive(self.time_ms, self.time_ms + ms, self._physics_ms, lag_l, lag_r,
+                               self.free_space, self._free, self._fixed, plan, self._out)  # fmt: skip
+            count, self.time_ms, self._physics_ms, sl, sr, ang_l, ang_r, free, last = (
+                self._out.tolist()
+            )
+            self.motor_ticks += int(count)
+            self.free_ticks += int(free)
+            self._free = last > 0.0
+        else:
+            count, self.time_ms, self._physics_ms, sl, sr, ang_l, ang_r = motor_plan(
+                self.time_ms, self.time_ms + ms, self._tick_ms, self._substep_ms,
+                self._physics_ms, lag_l, lag_r, self._deg_to_cm, self._per_track, plan,
+            )  # numba compiles one version for these types: floats, whatever the spec holds
+            self._move(plan[:count])
         left.speed_dps, right.speed_dps = sl, sr
         left.angle_deg, right.angle_deg = ang_l, ang_r
         battery.drain(current, ms)
@@ -314,17 +328,14 @@ class World(WorldSensing):
         """Move the chassis through motor ticks: row ``i`` of ``plan`` drives the drive body at a
         speed (cm/s) and spin (rad/s) for a number of substeps.
 
-        On the fast path one compiled loop runs them all (:class:`~.ticks.TickRunner`): the
-        ticks in which no robot shape comes near a solid through the replica of Chipmunk's step
-        (the same numbers to the bit), the others through Chipmunk. Else each tick lays the
-        drive body on the chassis and steps Chipmunk from here (:meth:`_chipmunk_tick`).
+        Each tick lays the drive body on the chassis and steps Chipmunk from here
+        (:meth:`_chipmunk_tick`): the reference of the fast path, which runs them all in one
+        compiled loop (:class:`~.ticks.TickRunner`), the ticks in which no robot shape comes
+        near a solid through the replica of Chipmunk's step (the same numbers to the bit), the
+        others through Chipmunk.
         """
         sub_s = self._substep_s
         self.motor_ticks += len(plan)
-        if self.fast_path and self._solver is not None:
-            free, self._free = self._solver.run(plan, sub_s, self.free_space, self._free)
-            self.free_ticks += free
-            return
         for v, omega, n in plan.tolist():
             self._chipmunk_tick(v, omega, int(n), sub_s)
         self._free = False
