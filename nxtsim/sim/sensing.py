@@ -204,35 +204,38 @@ class WorldSensing:
         body.each_arbiter(visit)
         return found
 
-    def cast_ray(
-        self, origin: tuple[float, float], angle: float, reach: float
-    ) -> tuple[float, float] | None:
-        """The first solid a ray from ``origin`` (body frame, cm) meets, ``angle`` (rad) off the
-        robot's heading, within ``reach`` cm: (distance cm, cos of the incidence), or None.
-        The robot's own shapes are transparent."""
+    def cast_rays(
+        self, origin: tuple[float, float], angles: list[float], reach: float
+    ) -> list[tuple[float, float]]:
+        """The first solid each ray from ``origin`` (body frame, cm), ``angles`` (rad) off the
+        robot's heading, meets within ``reach`` cm: (distance cm, cos of the incidence) for each
+        ray that meets one, in the order of ``angles``. The robot's own shapes are transparent."""
+        hits: list[tuple[float, float]] = []
         if _cp is None:  # pragma: no cover - a pymunk without the cffi layout
             body = self.body
             start = body.local_to_world(origin)
-            ang = body.angle + angle
-            dx, dy = math.cos(ang), math.sin(ang)
-            end = (start.x + dx * reach, start.y + dy * reach)
-            hit = self.space.segment_query_first(start, end, 0.0, self._sonar_filter)
-            if hit is None:
-                return None
-            return hit.alpha * reach, -(hit.normal.x * dx + hit.normal.y * dy)
-        # the same query through Chipmunk's C calls: pymunk's wrapper builds objects per ray
-        cb = self._c_body
+            for angle in angles:
+                ang = body.angle + angle
+                dx, dy = math.cos(ang), math.sin(ang)
+                end = (start.x + dx * reach, start.y + dy * reach)
+                hit = self.space.segment_query_first(start, end, 0.0, self._sonar_filter)
+                if hit is not None:
+                    hits.append((hit.alpha * reach, -(hit.normal.x * dx + hit.normal.y * dy)))
+            return hits
+        # the same queries through Chipmunk's C calls (pymunk's wrapper builds objects per ray),
+        # the body's transform and angle read once for the fan
+        cb, space, query = self._c_body, self._c_space, _cp.cpSpaceSegmentQueryFirst
         start = _cp.cpBodyLocalToWorld(cb, origin)
-        ang = _cp.cpBodyGetAngle(cb) + angle
-        dx, dy = math.cos(ang), math.sin(ang)
-        end = (start.x + dx * reach, start.y + dy * reach)
-        info = self._c_ray_info
-        shape = _cp.cpSpaceSegmentQueryFirst(
-            self._c_space, (start.x, start.y), end, 0.0, self._sonar_filter, info
-        )
-        if shape == _ffi.NULL:
-            return None
-        return info.alpha * reach, -(info.normal.x * dx + info.normal.y * dy)
+        sx, sy = start.x, start.y
+        heading = _cp.cpBodyGetAngle(cb)
+        info, ray_filter, null = self._c_ray_info, self._c_sonar_filter, _ffi.NULL
+        normal, cos, sin = info.normal, math.cos, math.sin  # normal: a view into info
+        for angle in angles:
+            ang = heading + angle
+            dx, dy = cos(ang), sin(ang)
+            if query(space, start, (sx + dx * reach, sy + dy * reach), 0.0, ray_filter, info) != null:
+                hits.append((info.alpha * reach, -(normal.x * dx + normal.y * dy)))
+        return hits
 
     def to_world(self, p: tuple[float, float]) -> tuple[float, float]:
         """A body-frame point (cm) in arena coordinates now."""

@@ -189,6 +189,9 @@ class World(WorldSensing):
             self._c_bumpers = {shape._shape for shape in self.bumper_shapes}
             self._c_pair = (_ffi.new("cpShape *[1]"), _ffi.new("cpShape *[1]"))
             self._c_ray_info = _ffi.new("cpSegmentQueryInfo *")
+            sonar_filter = _ffi.new("cpShapeFilter *", pymunk.ShapeFilter(group=ROBOT_GROUP))
+            self._c_sonar_filter = sonar_filter[0]  # converted once, not per ray
+            self._c_sonar_keep = sonar_filter  # owns the struct
 
     def _make_joints(self) -> None:
         """(Re)create the friction joints: new joints carry no cached impulse from before."""
@@ -233,7 +236,11 @@ class World(WorldSensing):
 
     def pose(self) -> tuple[float, float, float]:
         """(x cm, y cm, heading degrees in [0, 360)) of the axle centre."""
-        x, y = self.body.position
+        if _cp is not None:  # what pymunk's getters return, without their Python wrappers
+            cb = self._c_body
+            pos = _cp.cpBodyGetPosition(cb)
+            return (pos.x, pos.y, math.degrees(_cp.cpBodyGetAngle(cb)) % 360.0)
+        x, y = self.body.position  # pragma: no cover - a pymunk without the cffi layout
         return (x, y, math.degrees(self.body.angle) % 360.0)
 
     # ------------------------------------------------------------------ time

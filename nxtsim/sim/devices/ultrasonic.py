@@ -1,6 +1,6 @@
 """The LEGO ultrasonic sensor (9846): an I2C device on a 9 V low-speed port, read in cm.
 
-Its model is :class:`Ultrasonic`; it reads the world by casting rays (:meth:`World.cast_ray`).
+Its model is :class:`Ultrasonic`; it reads the world by casting rays (:meth:`World.cast_rays`).
 On a real brick it is set up as ``LOWSPEED_9V`` and read through I2C at address 0x02, register
 0x42 (the distance in cm); :data:`US_NO_ECHO` is what it reports when no echo comes back.
 """
@@ -89,9 +89,8 @@ class Ultrasonic(Sensor):
         now = world.time_ms
         if not self.due(now):
             return self.held
-        cast, origin, reach = world.cast_ray, self.origin, self.reach_cm
-        hits = [cast(origin, a, reach) for a in self.ray_angles]
-        return self.measure([h for h in hits if h is not None], self.sample_ms(now))
+        hits = world.cast_rays(self.origin, self.ray_angles, self.reach_cm)
+        return self.measure(hits, self.sample_ms(now))
 
     def measure(self, echoes: list[tuple[float, float]], now_ms: float) -> int:
         """A new reading from ``echoes``: (distance cm, cos of incidence) per ray that hit."""
