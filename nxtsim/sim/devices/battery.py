@@ -33,10 +33,9 @@ class Battery:
 
     def current_a(self, motors: Iterable[Motor]) -> float:
         """The current (A) the brick and ``motors`` draw under their present commands."""
-        spec = self.spec
-        total = spec.brick_current_a
+        total = self.spec.brick_current_a
         for m in motors:
-            total += m.current_a(spec)
+            total += m.draw_a  # Motor.current_a, without the call
         return total
 
     def supply(self, current_a: float) -> float:

@@ -41,6 +41,12 @@ class Motor:
         "speed_dps",
         "angle_deg",
         "zero_deg",
+        "idle_a",
+        "full_a",
+        "draw_a",
+        "lag_tau_ms",
+        "duty",
+        "speed_per_v",
     )
 
     def __init__(self, spec: RobotSpec, gain: float, extra_deadband_v: float = 0.0):
@@ -56,31 +62,43 @@ class Motor:
         self.speed_dps = 0.0  # wheel speed now, deg/s
         self.angle_deg = 0.0  # total wheel rotation, deg
         self.zero_deg = 0.0  # angle at the last reset of the rotation count
+        self.idle_a = spec.motor_idle_current_a  # A, powered at any power
+        self.full_a = spec.motor_current_a  # A more at power 100
+        self._settle()
+
+    def _settle(self) -> None:
+        """Work out what the command fixes, once per command: the current it draws (A), the
+        lag's time constant (ms), the duty (``|power| / 100``, 0 unpowered) and the speed per
+        effective volt (deg/s per V); :meth:`lag` and :meth:`current_a` only read them."""
+        powered = self.mode == MODE_ON and self.power != 0
+        self.draw_a = self.idle_a + self.full_a * abs(self.power) * 0.01 if powered else 0.0
+        mode = self.mode
+        self.lag_tau_ms = (
+            self.tau_coast_ms if mode == MODE_COAST
+            else self.tau_brake_ms if mode == MODE_BRAKE else self.tau_on_ms
+        )  # fmt: skip
+        self.duty = abs(self.power) * 0.01 if powered else 0.0
+        self.speed_per_v = self.gain * self.noise_factor * self.k_dps_per_v
 
     def command(self, power: int, mode: str, noise_factor: float = 1.0) -> None:
         """Set power (-100..100) and mode (on, brake, coast)."""
         self.power = power
         self.mode = mode
         self.noise_factor = noise_factor
+        self._settle()
 
     def target_dps(self, battery_v: float) -> float:
         """Steady-state wheel speed (deg/s) for the current command at ``battery_v``."""
-        if self.mode != MODE_ON or self.power == 0:
-            return 0.0
-        v_eff = abs(self.power) * 0.01 * battery_v - self.deadband_v
-        if v_eff <= 0.0:
-            return 0.0
-        s = self.gain * self.noise_factor * self.k_dps_per_v * v_eff
-        return s if self.power > 0 else -s
+        return self.lag(battery_v)[0]
 
     def lag(self, battery_v: float) -> tuple[float, float]:
         """(target speed deg/s, time constant ms) of the first-order lag under the command."""
-        target = self.target_dps(battery_v)
-        if self.mode == MODE_ON and target != 0.0:
-            return target, self.tau_on_ms
-        if self.mode == MODE_COAST:
-            return target, self.tau_coast_ms
-        return target, self.tau_brake_ms if self.mode == MODE_BRAKE else self.tau_on_ms
+        if self.duty:  # powered: the speed follows the voltage past the deadband
+            v_eff = self.duty * battery_v - self.deadband_v
+            if v_eff > 0.0:
+                s = self.speed_per_v * v_eff
+                return (s if self.power > 0 else -s), self.lag_tau_ms
+        return 0.0, self.lag_tau_ms
 
     def rotation_count(self) -> int:
         """Whole degrees since the last reset (NXC ``MotorRotationCount``)."""
@@ -90,8 +108,6 @@ class Motor:
         """Zero the rotation count (NXC ``ResetRotationCount``)."""
         self.zero_deg = self.angle_deg
 
-    def current_a(self, spec: RobotSpec) -> float:
+    def current_a(self) -> float:
         """Current drawn (A) under the present command."""
-        if self.mode != MODE_ON or self.power == 0:
-            return 0.0
-        return spec.motor_idle_current_a + spec.motor_current_a * abs(self.power) * 0.01
+        return self.draw_a
