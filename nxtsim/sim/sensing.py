@@ -8,9 +8,13 @@ calls where pymunk's Python wrappers would build objects per contact or per ray.
 from __future__ import annotations
 
 import math
+import platform
 
+import numpy as np
 import pymunk
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 try:  # pymunk's C layer (see nxtsim.sim.world)
     from pymunk._chipmunk import ffi as _ffi
@@ -44,7 +48,63 @@ from nxtsim.sim.chipmunk_state import (
     load_i64,
 )
 
-__all__ = ["WorldSensing", "bar_pushes"]
+__all__ = ["WorldSensing", "bar_pushes", "ray_fan"]
+
+#: ``cpSegmentQueryInfo``'s words (float64): shape pointer, point x, y, normal x, y, alpha
+_INFO_NORMAL, _INFO_ALPHA = 3, 5
+#: :func:`ray_fan` passes Chipmunk's structs by value as the x86-64 System V ABI does
+FAN_ABI_OK = platform.machine() in ("x86_64", "AMD64") and platform.system() != "Windows"
+
+
+@intrinsic
+def _segment_query_first(typingctx, function, space, start, end, group, masks, info):
+    """``cpSpaceSegmentQueryFirst(space, start, end, 0.0, filter, info)`` through its address
+    ``function``; ``start``, ``end``: (x, y) float tuples; the filter as its two words (the
+    group, then categories and mask as one int64); ``info`` the address of the result. Returns
+    the shape met (0 for none)."""
+
+    def codegen(context, builder, signature, args):
+        fn, sp, a, b, grp, msk, out = args
+        byte_ptr, f64, i64 = ir.IntType(8).as_pointer(), ir.DoubleType(), ir.IntType(64)
+        # struct {double, double} goes in two SSE registers, struct {i64, i32, i32} in two
+        # integer registers: the lowering a C compiler gives the call on x86-64 System V
+        fnty = ir.FunctionType(byte_ptr, [byte_ptr, f64, f64, f64, f64, f64, i64, i64, byte_ptr])
+        call = builder.call(builder.inttoptr(fn, fnty.as_pointer()), [
+            builder.inttoptr(sp, byte_ptr),
+            builder.extract_value(a, 0), builder.extract_value(a, 1),
+            builder.extract_value(b, 0), builder.extract_value(b, 1), ir.Constant(f64, 0.0),
+            grp, msk, builder.inttoptr(out, byte_ptr),
+        ])  # fmt: skip
+        return builder.ptrtoint(call, i64)
+
+    sig = types.intp(types.intp, types.intp, start, end, types.int64, types.int64, types.intp)
+    return sig, codegen
+
+
+@njit(cache=True)
+def ray_fan(query, space, words, origin, angles, reach, ray_filter, info, out):
+    """The sonar's fan (:meth:`WorldSensing.cast_rays`) in one compiled loop: ``query`` and
+    ``space`` the addresses of ``cpSpaceSegmentQueryFirst`` and the space, ``words`` the
+    chassis' ``cpBody`` words, ``ray_filter`` the filter's two words, ``info`` a buffer of one
+    ``cpSegmentQueryInfo``. Row ``k`` of ``out`` gets the ``k``-th hit's (distance cm, cos of
+    the incidence); returns the number of hits. The operations of ``cpBodyLocalToWorld`` and
+    of the Python loop, in their order."""
+    t = words[B_TRANSFORM:]
+    x, y = origin[0], origin[1]
+    sx, sy = (t[0] * x + t[2] * y) + t[4], (t[1] * x + t[3] * y) + t[5]
+    heading = words[B_A]
+    info_at = info.ctypes.data
+    count = 0
+    for angle in angles:
+        ang = heading + angle
+        dx, dy = math.cos(ang), math.sin(ang)
+        end = (sx + dx * reach, sy + dy * reach)
+        if _segment_query_first(query, space, (sx, sy), end, ray_filter[0], ray_filter[1],
+                                info_at) != 0:  # fmt: skip
+            out[count, 0] = info[_INFO_ALPHA] * reach
+            out[count, 1] = -(info[_INFO_NORMAL] * dx + info[_INFO_NORMAL + 1] * dy)
+            count += 1
+    return count
 
 
 @njit(cache=True)
@@ -204,12 +264,36 @@ class WorldSensing:
         body.each_arbiter(visit)
         return found
 
+    def bind_ray_fan(self, words: np.ndarray) -> None:
+        """Let :meth:`cast_rays` cast its fans in compiled code (:func:`ray_fan`), the chassis'
+        ``cpBody`` words ``words`` and the world's space and sonar filter bound once."""
+        from nxtsim.sim.ticks import compiled_entry
+
+        query = int(_ffi.cast("uintptr_t", _ffi.addressof(_cp, "cpSpaceSegmentQueryFirst")))
+        space = int(_ffi.cast("uintptr_t", self._c_space))
+        f = self._c_sonar_filter
+        masks = int(np.array([f.categories, f.mask], dtype=np.uint32).view(np.int64)[0])
+        ray_filter = np.array([f.group, masks], dtype=np.int64)
+        info, out = np.zeros(6), np.zeros((16, 2))
+        run = compiled_entry(ray_fan, query, space, words, (0.0, 0.0), np.zeros(0), 1.0,
+                             ray_filter, info, out)  # fmt: skip
+        self._fan = (run, query, space, words, ray_filter, info, out)
+
     def cast_rays(
-        self, origin: tuple[float, float], angles: list[float], reach: float
+        self, origin: tuple[float, float], angles: np.ndarray, reach: float
     ) -> list[tuple[float, float]]:
-        """The first solid each ray from ``origin`` (body frame, cm), ``angles`` (rad) off the
-        robot's heading, meets within ``reach`` cm: (distance cm, cos of the incidence) for each
-        ray that meets one, in the order of ``angles``. The robot's own shapes are transparent."""
+        """The first solid each ray from ``origin`` (body frame, cm; floats), ``angles`` (rad,
+        float64) off the robot's heading, meets within ``reach`` cm: (distance cm, cos of the
+        incidence) for each ray that meets one, in the order of ``angles``. The robot's own
+        shapes are transparent."""
+        fan = self._fan
+        if fan is not None:
+            run, query, space, words, ray_filter, info, out = fan
+            if len(out) < len(angles):
+                out = np.zeros((len(angles), 2))
+                self._fan = (*fan[:-1], out)
+            count = run(query, space, words, origin, angles, reach, ray_filter, info, out)
+            return list(map(tuple, out[:count].tolist()))
         hits: list[tuple[float, float]] = []
         if _cp is None:  # pragma: no cover - a pymunk without the cffi layout
             body = self.body

@@ -32,7 +32,7 @@ from nxtsim.sim.chipmunk_state import address, body_words, layout_ok
 from nxtsim.sim.devices import Battery, Motor, SensorTable, Ultrasonic
 from nxtsim.sim.devices.base import RngFor
 from nxtsim.sim.freespace import Clearance, outline_samples
-from nxtsim.sim.sensing import WorldSensing
+from nxtsim.sim.sensing import FAN_ABI_OK, WorldSensing
 from nxtsim.sim.ticks import TickRunner, motor_plan
 
 __all__ = ["World", "ROBOT_GROUP"]
@@ -98,6 +98,9 @@ class World(WorldSensing):
                 address(self._c_body), body_words(self._c_body),
                 np.array([address(s._shape) for s in self.bumper_shapes], dtype=np.int64),
             )  # fmt: skip
+        self._fan = None  # cast_rays' compiled fan, when Chipmunk's structs are readable
+        if self._solver is not None and FAN_ABI_OK:
+            self.bind_ray_fan(self._c_bar[1])
         self._free = False  # the last tick ran in free space: no contacts now
         #: motor ticks run so far, and those of them run free (the rest were stepped by Chipmunk)
         self.motor_ticks = self.free_ticks = 0

@@ -53,9 +53,12 @@ class Ultrasonic(Sensor):
         self.rng = rng
         half = math.radians(spec.sonar_cone_deg) / 2
         n = spec.sonar_rays
-        self.ray_angles = [(-half + 2 * half * i / (n - 1)) if n > 1 else 0.0 for i in range(n)]
+        #: the rays' directions off the heading, rad
+        self.ray_angles = np.array(
+            [(-half + 2 * half * i / (n - 1)) if n > 1 else 0.0 for i in range(n)]
+        )
         self.cos_max_incidence = math.cos(math.radians(spec.sonar_max_incidence_deg))
-        self.origin = (spec.sonar_x_cm, spec.sonar_y_cm)  # the rays' start, body frame, cm
+        self.origin = (float(spec.sonar_x_cm), float(spec.sonar_y_cm))  # the rays' start, cm
         self.reach_cm = spec.sonar_range_cm + RAY_MARGIN_CM  # how far the rays are cast, cm
         self.last_sample_ms: float | None = None
         self.held = self.NO_ECHO
