@@ -9,16 +9,17 @@ in the last bits, so there the bounds of the issue hold (0.1 mm, 0.05 degrees).
 import math
 
 import numpy as np
+import pymunk
 import pytest
 
 import nxtsim
 from nxtsim import OUT_B, OUT_BC, OUT_C, S2, S3
 from nxtsim.arena.geometry import point_in_polygon, point_segment_distance, polygon_distance
-from nxtsim.arena.model import Arena
+from nxtsim.arena.model import Arena, Pose
 from nxtsim.sim.chipmunk_state import J_ACC, J_MAX_FORCE, joint_words, layout_ok
 from nxtsim.sim.freespace import Clearance, outline_samples
 from nxtsim.sim.ticks import motor_plan
-from nxtsim.sim.world import WALL_RADIUS_CM
+from nxtsim.sim.world import ROBOT_GROUP, WALL_RADIUS_CM
 
 POSITION_CM = 0.01  # 0.1 mm
 HEADING_DEG = 0.05
@@ -358,3 +359,31 @@ def test_the_compiled_bar_reading_is_pymunks_bit_for_bit():
         pushed += bool(out.any())
         pressed += sum(b.sensor(s) for s in (S2, S3)) > 0
     assert pushed > 300 and pressed > 100  # the bar did meet the walls
+
+
+@pytest.mark.parametrize("name, reach", [("A", 30.0), ("B", 20.0), ("C", 260.0)])
+def test_the_compiled_ray_fan_is_pymunks_bit_for_bit(name, reach):
+    """Random poses: the sonar's fan cast in compiled code (World.cast_rays) meets what
+    pymunk's own segment queries meet, at the same distances and incidences to the bit, rays
+    that miss left out."""
+    sim = nxtsim.Simulation(arena=name, seed=0)
+    world, sonar = sim.world, sim.world.sonar
+    assert world._fan is not None  # the compiled fan is the one under test
+    xs, ys = zip(*world.arena.enclosure)
+    rng = np.random.default_rng(11)
+    hits = 0
+    for _ in range(800):
+        pose = (rng.uniform(min(xs), max(xs)), rng.uniform(min(ys), max(ys)), rng.uniform(0, 360))
+        world.place_robot(Pose(*pose))
+        body, want = world.body, []
+        for a in sonar.ray_angles.tolist():
+            start, ang = body.local_to_world(sonar.origin), body.angle + a
+            dx, dy = math.cos(ang), math.sin(ang)
+            end = (start.x + dx * reach, start.y + dy * reach)
+            hit = world.space.segment_query_first(start, end, 0.0, pymunk.ShapeFilter(group=ROBOT_GROUP))
+            if hit is not None:
+                want.append((hit.alpha * reach, -(hit.normal.x * dx + hit.normal.y * dy)))
+        got = world.cast_rays(sonar.origin, sonar.ray_angles, reach)
+        assert np.array(got).view(np.int64).tolist() == np.array(want).view(np.int64).tolist()
+        hits += len(want)
+    assert 0 < hits < 800 * len(sonar.ray_angles)  # hits and misses among them
