@@ -369,7 +369,7 @@ def test_the_compiled_ray_fan_is_pymunks_bit_for_bit(name, reach):
     sim = nxtsim.Simulation(arena=name, seed=0)
     world, sonar = sim.world, sim.world.sonar
     assert world._fan is not None  # the compiled fan is the one under test
-    xs, ys = zip(*world.arena.enclosure)
+    xs, ys = zip(*world.arena.enclosure, strict=True)
     rng = np.random.default_rng(11)
     hits = 0
     for _ in range(800):
