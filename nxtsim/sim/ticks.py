@@ -12,6 +12,7 @@ the substeps the replica took, as if Chipmunk had taken them.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -172,16 +173,16 @@ def run_ticks(words, stamps, step, space_ptr, iterations, dt, plan, geometry, tr
 
 
 @njit(cache=True, error_model="numpy")
-def run_motors(t, end, physics_ms, tgt_l, tau_l, sl, ang_l, tgt_r, tau_r, sr, ang_r, try_free,
-               was_free, fixed, addresses, plan, words, stamps, geometry, out):  # fmt: skip
+def run_motors(fixed, addresses, words, stamps, geometry, plan, out, t, end, physics_ms, tgt_l,
+               tau_l, sl, ang_l, tgt_r, tau_r, sr, ang_r, try_free, was_free):  # fmt: skip
     """:func:`motor_plan` from ``t`` to ``end`` ms, then :func:`run_ticks` through its ticks, in
     one compiled call: a run's fixed cost is one call, with its arguments unboxed once.
 
-    The lags as in :func:`motor_plan` (each wheel's target deg/s, time constant ms, speed deg/s,
-    angle deg); ``fixed``: (tick ms, substep ms, cm per wheel degree, 1 / track cm, substep s);
-    ``addresses``: (``cpSpaceStep``, the space, its iterations); the rest as in :func:`run_ticks`.
-    ``out`` gets (ticks, t, physics_ms, left speed, right speed, left angle, right angle, ticks
-    run free, 1 if the last substep ran free).
+    ``fixed``: (tick ms, substep ms, cm per wheel degree, 1 / track cm, substep s);
+    ``addresses``: (``cpSpaceStep``, the space, its iterations); the lags as in
+    :func:`motor_plan` (each wheel's target deg/s, time constant ms, speed deg/s, angle deg);
+    the rest as in :func:`run_ticks`. ``out`` gets (ticks, t, physics_ms, left speed, right
+    speed, left angle, right angle, ticks run free, 1 if the last substep ran free).
     """
     count, t, physics_ms, sl, sr, ang_l, ang_r = motor_plan(
         t, end, fixed[0], fixed[1], physics_ms, (tgt_l, tau_l, sl, ang_l), (tgt_r, tau_r, sr, ang_r),
@@ -221,26 +222,30 @@ class TickRunner:
         self._iterations = space.iterations
         self._words = None
         self._addresses = np.array([self._step, self._space_ptr, self._iterations], dtype=np.int64)
-        self._drive = run_motors  # compiled_entry's, once the joints are bound
+        self._entry = None  # run_motors' compiled entry (bind_motors)
+        self._fixed = np.zeros(5)
+        #: ``drive(plan, out, t, end, physics_ms, *left, *right, try_free, was_free)``:
+        #: :func:`run_motors` bound to this world's constants, from :meth:`bind_motors` on
+        self.drive: functools.partial | None = None
 
     def bind_joints(self, wheels, caster) -> None:
         """Use these joints (the world recreates them when the robot is placed)."""
         joints = tuple(joint_words(j._constraint) for j in (*wheels, caster))
         self._words = (*self._bodies, *joints, self._space)
+        self._bind_drive()
 
     def bind_motors(self, fixed: np.ndarray, plan: np.ndarray, out: np.ndarray) -> None:
-        """Compile (or load) :func:`run_motors` for :meth:`drive` with these constants (see
-        there), an empty run."""
-        self._drive = compiled_entry(
-            run_motors, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, True, False, fixed,
-            self._addresses, plan, self._words, self._stamps, self._geometry, out,
+        """Compile (or load) :func:`run_motors` for :attr:`drive` with ``fixed`` (its first
+        argument), running it on an empty run into ``plan`` and ``out``."""
+        self._fixed = fixed
+        self._entry = compiled_entry(
+            run_motors, fixed, self._addresses, self._words, self._stamps, self._geometry, plan,
+            out, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, True, False,
         )  # fmt: skip
+        self._bind_drive()
 
-    def drive(self, t: float, end: float, physics_ms: float, left: tuple, right: tuple,
-              try_free: bool, was_free: bool, fixed: np.ndarray, plan: np.ndarray,
-              out: np.ndarray) -> None:  # fmt: skip
-        """Work out the motor ticks from ``t`` to ``end`` ms and run them (:func:`run_motors`,
-        whose arguments these are): ``left``, ``right`` each wheel's (target deg/s, time
-        constant ms, speed deg/s, angle deg), as floats."""
-        self._drive(t, end, physics_ms, *left, *right, try_free, was_free, fixed,
-                    self._addresses, plan, self._words, self._stamps, self._geometry, out)  # fmt: skip
+    def _bind_drive(self) -> None:
+        """:attr:`drive`: a partial (no Python frame of its own per call) of the compiled entry."""
+        if self._entry is not None:
+            self.drive = functools.partial(self._entry, self._fixed, self._addresses,
+                                           self._words, self._stamps, self._geometry)  # fmt: skip

@@ -304,7 +304,7 @@ class World(WorldSensing):
         tick then runs the exact first-order lag (see :class:`~nxtsim.sim.devices.Motor`), which
         gives the tick's mean wheel speeds (:func:`~.ticks.motor_plan`), and :meth:`_move` moves
         the chassis through the ticks; on the fast path both in one compiled call
-        (:meth:`~.ticks.TickRunner.drive`).
+        (:attr:`~.ticks.TickRunner.drive`).
         """
         left, right, battery = self.left_motor, self.right_motor, self.battery
         current = battery.current_a((left, right))
@@ -313,21 +313,21 @@ class World(WorldSensing):
         if len(plan) < ms / self._tick_ms + 3:  # the most ticks ms can hold
             plan = self._plan = np.empty((int(ms / self._tick_ms) + 3, 3))
         (tgt_l, tau_l), (tgt_r, tau_r) = left.lag(volts), right.lag(volts)
-        lag_l = (float(tgt_l), float(tau_l), left.speed_dps, left.angle_deg)
-        lag_r = (float(tgt_r), float(tau_r), right.speed_dps, right.angle_deg)
         if self.fast_path and self._solver is not None:
-            self._solver.drive(self.time_ms, self.time_ms + ms, self._physics_ms, lag_l, lag_r,
-                               self.free_space, self._free, self._fixed, plan, self._out)  # fmt: skip
-            count, self.time_ms, self._physics_ms, sl, sr, ang_l, ang_r, free, last = (
-                self._out.tolist()
-            )
+            out = self._out
+            self._solver.drive(plan, out, self.time_ms, self.time_ms + ms, self._physics_ms,
+                               tgt_l, tau_l, left.speed_dps, left.angle_deg, tgt_r, tau_r,
+                               right.speed_dps, right.angle_deg, self.free_space, self._free)  # fmt: skip
+            count, self.time_ms, self._physics_ms, sl, sr, ang_l, ang_r, free, last = out.tolist()
             self.motor_ticks += int(count)
             self.free_ticks += int(free)
             self._free = last > 0.0
         else:
             count, self.time_ms, self._physics_ms, sl, sr, ang_l, ang_r = motor_plan(
-                self.time_ms, self.time_ms + ms, self._tick_ms, self._substep_ms,
-                self._physics_ms, lag_l, lag_r, self._deg_to_cm, self._per_track, plan,
+                self.time_ms, self.time_ms + ms, self._tick_ms, self._substep_ms, self._physics_ms,
+                (float(tgt_l), float(tau_l), left.speed_dps, left.angle_deg),
+                (float(tgt_r), float(tau_r), right.speed_dps, right.angle_deg), self._deg_to_cm,
+                self._per_track, plan,
             )  # numba compiles one version for these types: floats, whatever the spec holds
             self._move(plan[:count])
         left.speed_dps, right.speed_dps = sl, sr
