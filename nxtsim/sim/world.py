@@ -32,7 +32,7 @@ from nxtsim.sim.chipmunk_state import address, body_words, layout_ok
 from nxtsim.sim.devices import Battery, Motor, SensorTable, Ultrasonic
 from nxtsim.sim.devices.base import RngFor
 from nxtsim.sim.freespace import Clearance, outline_samples
-from nxtsim.sim.sensing import WorldSensing
+from nxtsim.sim.sensing import FAN_ABI_OK, WorldSensing
 from nxtsim.sim.ticks import TickRunner, motor_plan
 
 __all__ = ["World", "ROBOT_GROUP"]
@@ -85,7 +85,10 @@ class World(WorldSensing):
                 self.body.center_of_gravity, self.clearance,
             )  # fmt: skip
             self._solver.bind_joints(self.wheel_joints, self._caster)
-            self._solver.run(self._plan[:0], self._substep_s, True, False)  # compiled now
+            self._fixed = np.array([self._tick_ms, self._substep_ms, self._deg_to_cm,
+                                    self._per_track, self._substep_s])  # fmt: skip
+            self._out = np.zeros(9)  # what a run gives back (:func:`~.ticks.run_motors`)
+            self._solver.bind_motors(self._fixed, self._plan, self._out)  # compiled now
         # compiled (or loaded) now, not in the first step: an emulated brick's clock runs on
         motor_plan(0.0, 0.0, self._tick_ms, self._substep_ms, 0.0, (0.0,) * 4, (0.0,) * 4,
                    self._deg_to_cm, self._per_track, self._plan)  # fmt: skip
@@ -95,6 +98,9 @@ class World(WorldSensing):
                 address(self._c_body), body_words(self._c_body),
                 np.array([address(s._shape) for s in self.bumper_shapes], dtype=np.int64),
             )  # fmt: skip
+        self._fan = None  # cast_rays' compiled fan, when Chipmunk's structs are readable
+        if self._solver is not None and FAN_ABI_OK:
+            self.bind_ray_fan(self._c_bar[1])
         self._free = False  # the last tick ran in free space: no contacts now
         #: motor ticks run so far, and those of them run free (the rest were stepped by Chipmunk)
         self.motor_ticks = self.free_ticks = 0
@@ -186,6 +192,9 @@ class World(WorldSensing):
             self._c_bumpers = {shape._shape for shape in self.bumper_shapes}
             self._c_pair = (_ffi.new("cpShape *[1]"), _ffi.new("cpShape *[1]"))
             self._c_ray_info = _ffi.new("cpSegmentQueryInfo *")
+            sonar_filter = _ffi.new("cpShapeFilter *", pymunk.ShapeFilter(group=ROBOT_GROUP))
+            self._c_sonar_filter = sonar_filter[0]  # converted once, not per ray
+            self._c_sonar_keep = sonar_filter  # owns the struct
 
     def _make_joints(self) -> None:
         """(Re)create the friction joints: new joints carry no cached impulse from before."""
@@ -230,7 +239,11 @@ class World(WorldSensing):
 
     def pose(self) -> tuple[float, float, float]:
         """(x cm, y cm, heading degrees in [0, 360)) of the axle centre."""
-        x, y = self.body.position
+        if _cp is not None:  # what pymunk's getters return, without their Python wrappers
+            cb = self._c_body
+            pos = _cp.cpBodyGetPosition(cb)
+            return (pos.x, pos.y, math.degrees(_cp.cpBodyGetAngle(cb)) % 360.0)
+        x, y = self.body.position  # pragma: no cover - a pymunk without the cffi layout
         return (x, y, math.degrees(self.body.angle) % 360.0)
 
     # ------------------------------------------------------------------ time
@@ -290,7 +303,8 @@ class World(WorldSensing):
         The battery voltage, the wheels' target speeds and lags are worked out once; each motor
         tick then runs the exact first-order lag (see :class:`~nxtsim.sim.devices.Motor`), which
         gives the tick's mean wheel speeds (:func:`~.ticks.motor_plan`), and :meth:`_move` moves
-        the chassis through the ticks.
+        the chassis through the ticks; on the fast path both in one compiled call
+        (:attr:`~.ticks.TickRunner.drive`).
         """
         left, right, battery = self.left_motor, self.right_motor, self.battery
         current = battery.current_a((left, right))
@@ -299,13 +313,23 @@ class World(WorldSensing):
         if len(plan) < ms / self._tick_ms + 3:  # the most ticks ms can hold
             plan = self._plan = np.empty((int(ms / self._tick_ms) + 3, 3))
         (tgt_l, tau_l), (tgt_r, tau_r) = left.lag(volts), right.lag(volts)
-        count, self.time_ms, self._physics_ms, sl, sr, ang_l, ang_r = motor_plan(
-            self.time_ms, self.time_ms + ms, self._tick_ms, self._substep_ms, self._physics_ms,
-            (float(tgt_l), float(tau_l), left.speed_dps, left.angle_deg),
-            (float(tgt_r), float(tau_r), right.speed_dps, right.angle_deg), self._deg_to_cm,
-            self._per_track, plan,
-        )  # numba compiles one version for these types: floats, whatever the spec holds
-        self._move(plan[:count])
+        if self.fast_path and self._solver is not None:
+            out = self._out
+            self._solver.drive(plan, out, self.time_ms, self.time_ms + ms, self._physics_ms,
+                               tgt_l, tau_l, left.speed_dps, left.angle_deg, tgt_r, tau_r,
+                               right.speed_dps, right.angle_deg, self.free_space, self._free)  # fmt: skip
+            count, self.time_ms, self._physics_ms, sl, sr, ang_l, ang_r, free, last = out.tolist()
+            self.motor_ticks += int(count)
+            self.free_ticks += int(free)
+            self._free = last > 0.0
+        else:
+            count, self.time_ms, self._physics_ms, sl, sr, ang_l, ang_r = motor_plan(
+                self.time_ms, self.time_ms + ms, self._tick_ms, self._substep_ms, self._physics_ms,
+                (float(tgt_l), float(tau_l), left.speed_dps, left.angle_deg),
+                (float(tgt_r), float(tau_r), right.speed_dps, right.angle_deg), self._deg_to_cm,
+                self._per_track, plan,
+            )  # numba compiles one version for these types: floats, whatever the spec holds
+            self._move(plan[:count])
         left.speed_dps, right.speed_dps = sl, sr
         left.angle_deg, right.angle_deg = ang_l, ang_r
         battery.drain(current, ms)
@@ -314,17 +338,14 @@ class World(WorldSensing):
         """Move the chassis through motor ticks: row ``i`` of ``plan`` drives the drive body at a
         speed (cm/s) and spin (rad/s) for a number of substeps.
 
-        On the fast path one compiled loop runs them all (:class:`~.ticks.TickRunner`): the
-        ticks in which no robot shape comes near a solid through the replica of Chipmunk's step
-        (the same numbers to the bit), the others through Chipmunk. Else each tick lays the
-        drive body on the chassis and steps Chipmunk from here (:meth:`_chipmunk_tick`).
+        Each tick lays the drive body on the chassis and steps Chipmunk from here
+        (:meth:`_chipmunk_tick`): the reference of the fast path, which runs them all in one
+        compiled loop (:class:`~.ticks.TickRunner`), the ticks in which no robot shape comes
+        near a solid through the replica of Chipmunk's step (the same numbers to the bit), the
+        others through Chipmunk.
         """
         sub_s = self._substep_s
         self.motor_ticks += len(plan)
-        if self.fast_path and self._solver is not None:
-            free, self._free = self._solver.run(plan, sub_s, self.free_space, self._free)
-            self.free_ticks += free
-            return
         for v, omega, n in plan.tolist():
             self._chipmunk_tick(v, omega, int(n), sub_s)
         self._free = False

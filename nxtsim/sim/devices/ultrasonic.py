@@ -1,6 +1,6 @@
 """The LEGO ultrasonic sensor (9846): an I2C device on a 9 V low-speed port, read in cm.
 
-Its model is :class:`Ultrasonic`; it reads the world by casting rays (:meth:`World.cast_ray`).
+Its model is :class:`Ultrasonic`; it reads the world by casting rays (:meth:`World.cast_rays`).
 On a real brick it is set up as ``LOWSPEED_9V`` and read through I2C at address 0x02, register
 0x42 (the distance in cm); :data:`US_NO_ECHO` is what it reports when no echo comes back.
 """
@@ -53,9 +53,12 @@ class Ultrasonic(Sensor):
         self.rng = rng
         half = math.radians(spec.sonar_cone_deg) / 2
         n = spec.sonar_rays
-        self.ray_angles = [(-half + 2 * half * i / (n - 1)) if n > 1 else 0.0 for i in range(n)]
+        #: the rays' directions off the heading, rad
+        self.ray_angles = np.array(
+            [(-half + 2 * half * i / (n - 1)) if n > 1 else 0.0 for i in range(n)]
+        )
         self.cos_max_incidence = math.cos(math.radians(spec.sonar_max_incidence_deg))
-        self.origin = (spec.sonar_x_cm, spec.sonar_y_cm)  # the rays' start, body frame, cm
+        self.origin = (float(spec.sonar_x_cm), float(spec.sonar_y_cm))  # the rays' start, cm
         self.reach_cm = spec.sonar_range_cm + RAY_MARGIN_CM  # how far the rays are cast, cm
         self.last_sample_ms: float | None = None
         self.held = self.NO_ECHO
@@ -89,9 +92,8 @@ class Ultrasonic(Sensor):
         now = world.time_ms
         if not self.due(now):
             return self.held
-        cast, origin, reach = world.cast_ray, self.origin, self.reach_cm
-        hits = [cast(origin, a, reach) for a in self.ray_angles]
-        return self.measure([h for h in hits if h is not None], self.sample_ms(now))
+        hits = world.cast_rays(self.origin, self.ray_angles, self.reach_cm)
+        return self.measure(hits, self.sample_ms(now))
 
     def measure(self, echoes: list[tuple[float, float]], now_ms: float) -> int:
         """A new reading from ``echoes``: (distance cm, cos of incidence) per ray that hit."""
