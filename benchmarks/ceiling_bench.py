@@ -7,9 +7,9 @@ process:
 
 * ``<task>_touching_tick_share``: the share of a learning run's time in motor ticks (50 ms) that
   begin or end with a robot shape touching a wall or obstacle (Chipmunk's own shape query; the
-  run is the task's ``nxtsim run`` with its defaults, its waits cut into motor ticks to look).
-  Chipmunk must step at least these ticks (a tick touching only in its middle is not counted:
-  the share is a lower bound);
+  run is the learning figures' own, ``nxtsim run`` with the task's defaults, seed 0, 10,000
+  steps, its waits cut into motor ticks to look). Chipmunk must step at least these ticks (a
+  tick touching only in its middle is not counted: the share is a lower bound);
 * ``<task>_chipmunk_us_per_substep``: Chipmunk's step of this world, robot pressed against a wall
   (the C call alone, no Python around it), in microseconds;
 * ``<task>_ceiling_over_baseline``: the bench baseline's time per control step over the time the
@@ -35,6 +35,9 @@ TICKS_PER_WAIT_MS = 50  # the motor tick (RobotSpec.motor_tick_ms) the run is lo
 PRESS_MS = 1000  # ms of driving into the wall before timing, so the bar is pressed
 TIMED_SUBSTEPS = 20000  # Chipmunk steps timed per measurement
 REPEATS = 3  # best of
+#: the learning figures' run (physics_bench.learning_loop: seed 0, 10,000 steps): the ceiling is
+#: that run's; how much of it touches a wall depends on what the seed learns (wander-3: 3-42 %)
+LEARNING_BENCH_STEPS = 10000
 
 
 class _TickLookingBrick:
@@ -124,7 +127,7 @@ def chipmunk_ceiling(controller: str = "wander-1", arena: str = "A", target: flo
     from nxtsim.benchmarks.baseline_bench import baseline_rate
 
     key = controller.replace("-", "")
-    share, substeps = touching_tick_share(controller, arena)
+    share, substeps = touching_tick_share(controller, arena, steps=LEARNING_BENCH_STEPS)
     substep_s = chipmunk_contact_substep_s(arena)
     baseline_step_s = 1.0 / baseline_rate()
     touching_s = share * substeps * substep_s  # per control step
