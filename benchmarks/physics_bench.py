@@ -86,7 +86,7 @@ def learning_loop(controller: str = "wander-1", steps: int = 10000, seed: int = 
     return result.steps_per_s
 
 
-PARALLEL_STEPS = 10000  # control steps per process
+PARALLEL_STEPS = 40000  # control steps per process (~2 s: shorter runs are mostly noise)
 WARM_UP_STEPS = 200  # control steps each worker runs before the timing: imports, arena grids
 
 
