@@ -14,7 +14,7 @@ import pygame
 
 from nxtsim.ui.style import COLORS, draw_text, font
 
-__all__ = ["PanelInfo", "PanelLayout", "draw_panel"]
+__all__ = ["PanelInfo", "PanelLayout", "draw_panel", "draw_brick_buttons"]
 
 
 @dataclass
@@ -200,3 +200,17 @@ def _draw_rewards(surf: pygame.Surface, box: pygame.Rect, blocks: Sequence[float
     pygame.draw.lines(surf, COLORS["plot"], False, pts, 2)
     draw_text(surf, f"{hi:g}", (plot.x + 3, plot.y + 2), COLORS["dim"], 14)
     draw_text(surf, f"{blocks[-1]:g}", (plot.right - 3, plot.y + 2), COLORS["plot"], 16, "topright")
+
+
+def draw_brick_buttons(surf: pygame.Surface, box: pygame.Rect) -> None:
+    """The brick's three buttons as a legend: left = step, orange = exploit, right = save+stop."""
+    y = box.y + 16
+    x = box.x
+    pygame.draw.polygon(surf, COLORS["dim"], [(x, y), (x + 14, y - 9), (x + 14, y + 9)])
+    draw_text(surf, "n step", (x + 18, y), COLORS["dim"], 17, "midleft")
+    x += 88
+    pygame.draw.rect(surf, COLORS["explore"], (x, y - 9, 18, 18), border_radius=3)
+    draw_text(surf, "e exploit", (x + 22, y), COLORS["dim"], 17, "midleft")
+    x += 104
+    pygame.draw.polygon(surf, COLORS["dim"], [(x + 14, y), (x, y - 9), (x, y + 9)])
+    draw_text(surf, "s save+stop", (x + 18, y), COLORS["dim"], 17, "midleft")

@@ -43,6 +43,7 @@ from nxtsim.ui.drawing import (
     draw_text,
     draw_trail,
 )
+from nxtsim.ui.panel import draw_brick_buttons
 from nxtsim.ui.recording import Recorder
 from nxtsim.ui.window import display_available, no_events, open_window, speed_index
 
@@ -327,7 +328,7 @@ class LiveViewer:
             COLORS["dim"],
             18,
         )
-        _draw_buttons(
+        draw_brick_buttons(
             surf, pygame.Rect(self.panel_rect.x + 90, self.panel_rect.bottom - 62, 300, 50)
         )
         if self.show_help:
@@ -364,20 +365,6 @@ class LiveViewer:
             )
             pygame.display.flip()
             self.sleep(0.05)
-
-
-def _draw_buttons(surf: pygame.Surface, box: pygame.Rect) -> None:
-    """The brick's three buttons as a legend: left = step, orange = exploit, right = save+stop."""
-    y = box.y + 16
-    x = box.x
-    pygame.draw.polygon(surf, COLORS["dim"], [(x, y), (x + 14, y - 9), (x + 14, y + 9)])
-    draw_text(surf, "n step", (x + 18, y), COLORS["dim"], 17, "midleft")
-    x += 88
-    pygame.draw.rect(surf, COLORS["explore"], (x, y - 9, 18, 18), border_radius=3)
-    draw_text(surf, "e exploit", (x + 22, y), COLORS["dim"], 17, "midleft")
-    x += 104
-    pygame.draw.polygon(surf, COLORS["dim"], [(x + 14, y), (x, y - 9), (x, y + 9)])
-    draw_text(surf, "s save+stop", (x + 18, y), COLORS["dim"], 17, "midleft")
 
 
 def view_run(
