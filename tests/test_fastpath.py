@@ -268,29 +268,9 @@ def test_the_same_seed_gives_the_same_steps_csv_on_the_fast_path(tmp_path):
     assert sim.world.free_ticks > 0  # the arena has room for the fast path
 
 
-def python_motor_plan(t, end, tick_ms, sub_ms, physics_ms, left, right, cm_per_deg, per_track):
-    """The motor ticks as Python floats compute them (the world's loop before it was compiled)."""
-    (tgt_l, tau_l, sl, ang_l), (tgt_r, tau_r, sr, ang_r) = left, right
-    rows = []
-    while t < end - 1e-9:
-        dt = min(tick_ms - t % tick_ms, end - t)
-        dl, dr = math.exp(-dt / tau_l), math.exp(-dt / tau_r)
-        mean_l = tgt_l + (sl - tgt_l) * tau_l / dt * (1.0 - dl)
-        mean_r = tgt_r + (sr - tgt_r) * tau_r / dt * (1.0 - dr)
-        sl = tgt_l + (sl - tgt_l) * dl
-        sr = tgt_r + (sr - tgt_r) * dr
-        ang_l += mean_l * dt * 0.001
-        ang_r += mean_r * dt * 0.001
-        t += dt
-        n = int((t - physics_ms) / sub_ms + 1e-9)
-        physics_ms += n * sub_ms
-        rows.append((0.5 * (mean_l + mean_r) * cm_per_deg, (mean_r - mean_l) * cm_per_deg
-                     * per_track, float(n)))  # fmt: skip
-    return rows, (t, physics_ms, sl, sr, ang_l, ang_r)
-
-
 def test_the_compiled_motor_ticks_are_pythons_bit_for_bit():
-    """Lags, speeds, times and spans as the world meets them, exp included."""
+    """Lags, speeds, times and spans as the world meets them, exp included: the compiled motor
+    ticks against the same function run by the Python interpreter on Python floats."""
     sim = nxtsim.Simulation(arena="A", seed=0)
     spec, motor = sim.spec, sim.world.left_motor
     rng = np.random.default_rng(7)
@@ -307,10 +287,11 @@ def test_the_compiled_motor_ticks_are_pythons_bit_for_bit():
         args = (t, t + ms, spec.motor_tick_ms, spec.substep_ms, physics, *sides,
                 spec.wheel_circumference_cm / 360.0, 1.0 / spec.track_cm)  # fmt: skip
         count, *after = motor_plan(*args, plan)
-        rows, expected = python_motor_plan(*args)
-        assert count == len(rows)
+        python_plan = np.empty_like(plan)
+        python_count, *expected = motor_plan.py_func(*args, python_plan)  # its source, in CPython
+        assert count == python_count and count > 0
         got = np.array([*plan[:count].ravel(), *after], dtype=np.float64)
-        want = np.array([*np.ravel(rows), *expected], dtype=np.float64)
+        want = np.array([*python_plan[:count].ravel(), *expected], dtype=np.float64)
         assert (got.view(np.int64) == want.view(np.int64)).all()
 
 

@@ -103,6 +103,13 @@ def _wrap(x, half, mask):
     return ((x + half) & mask) - half
 
 
+@njit(cache=True, inline="always")
+def _wrap_counted(x, half, mask):
+    """``x`` wrapped to the range, and 1 if that changed it (an overflow), else 0."""
+    wrapped = _wrap(x, half, mask)
+    return wrapped, np.int64(wrapped != x)
+
+
 def division_magic(d: int) -> int:
     """The multiplier ``c = ceil(2**64 / d)`` that divides by ``d`` (2 <= d <= 2**32) with one
     multiplication: ``n // d == (n * c) >> 64`` for every ``0 <= n < 2**32``; 0 for other ``d``
@@ -206,35 +213,16 @@ def update_fixed_wrapped(q, r, v, alpha, gamma, fp, bits):
     mask = (np.int64(1) << bits) - 1
     q, r, v = _wrap(q, half, mask), _wrap(r, half, mask), _wrap(v, half, mask)
     alpha, gamma = _wrap(alpha, half, mask), _wrap(gamma, half, mask)
-    n = 0
-    x = fp - alpha
-    one_minus = _wrap(x, half, mask)
-    n += one_minus != x
-    x = one_minus * q
-    t1 = _wrap(x, half, mask)
-    n += t1 != x
-    x = _cdiv(t1, fp)
-    t1 = _wrap(x, half, mask)
-    n += t1 != x
-    x = gamma * v
-    t2 = _wrap(x, half, mask)
-    n += t2 != x
-    x = _cdiv(t2, fp)
-    t2 = _wrap(x, half, mask)
-    n += t2 != x
-    x = r + t2
-    t2 = _wrap(x, half, mask)
-    n += t2 != x
-    x = alpha * t2
-    t2 = _wrap(x, half, mask)
-    n += t2 != x
-    x = _cdiv(t2, fp)
-    t2 = _wrap(x, half, mask)
-    n += t2 != x
-    x = t1 + t2
-    new = _wrap(x, half, mask)
-    n += new != x
-    return new, n
+    one_minus, n1 = _wrap_counted(fp - alpha, half, mask)
+    t1, n2 = _wrap_counted(one_minus * q, half, mask)
+    t1, n3 = _wrap_counted(_cdiv(t1, fp), half, mask)
+    t2, n4 = _wrap_counted(gamma * v, half, mask)
+    t2, n5 = _wrap_counted(_cdiv(t2, fp), half, mask)
+    t2, n6 = _wrap_counted(r + t2, half, mask)
+    t2, n7 = _wrap_counted(alpha * t2, half, mask)
+    t2, n8 = _wrap_counted(_cdiv(t2, fp), half, mask)
+    new, n9 = _wrap_counted(t1 + t2, half, mask)
+    return new, n1 + n2 + n3 + n4 + n5 + n6 + n7 + n8 + n9
 
 
 @njit(cache=True)
