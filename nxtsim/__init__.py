@@ -14,12 +14,25 @@ Heavy parts (pymunk, numpy) are imported on first use of the names that need the
 
 from __future__ import annotations
 
+import os
 from importlib import import_module
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from nxtsim.robot.ports import OUT_A, OUT_AB, OUT_ABC, OUT_AC, OUT_B, OUT_BC, OUT_C, S1, S2, S3, S4
 
 __version__ = "0.1.0"
+
+
+def _numba_cache_dir() -> str:
+    """Where numba keeps nxtsim's compiled kernels: the user's cache folder, never the installed
+    package (a cache written into ``site-packages/nxtsim`` outlives ``pip uninstall`` and turns
+    the folder into a namespace package that hides an editable install)."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return str(Path(base) / "nxtsim" / "numba")
+
+
+os.environ.setdefault("NUMBA_CACHE_DIR", _numba_cache_dir())  # read when numba is imported
 
 __all__ = [
     "Simulation",

@@ -32,12 +32,3 @@ def test_bench_json_reports_the_baseline():
     assert out.returncode == 0, out.stderr
     figures = json.loads(out.stdout)
     assert figures["baseline_steps_per_s"] > 0
-
-
-def test_the_ceiling_looks_at_touching_ticks_and_times_a_pressed_robot():
-    from nxtsim.benchmarks.ceiling_bench import chipmunk_contact_substep_s, touching_tick_share
-
-    share, substeps = touching_tick_share("wander-1", steps=300)
-    assert 0.0 < share < 1.0  # wander-1 in arena A drives into the walls, and away again
-    assert substeps == 26.0  # 250 ms of action and 10 ms of program time, 10 ms substeps
-    assert 0.0 < chipmunk_contact_substep_s() < 1e-3  # raises if the robot was not pressed

@@ -2,11 +2,12 @@
 
 ``golden_outputs.json`` holds the SHA-256 of every deterministic file of a few runs (``steps.csv``,
 ``summary.json``, ``checkpoint.json``, the Octave ``<task>.log``), of the rows and summaries of a
-batch, and of a small ``nxtsim reproduce`` report, as this platform's pymunk and numpy make them.
+batch, and of a small ``nxtsim reproduce`` report, one set for each pymunk release of the range pyproject accepts (Chipmunk's floating point
+differs between them in the last bits, and a chaotic trajectory makes that a different run).
 A change meant to alter the outputs (a new physics default, say) says so in its commit message
-and records new digests: ``NXTSIM_UPDATE_GOLDEN=1 python -m pytest tests/test_golden_outputs.py``.
-With other pymunk or numpy versions than those recorded the test is skipped (their floating point
-may differ in the last bit, and a digest shows nothing but that).
+and records new digests, once with each end of the range installed:
+``NXTSIM_UPDATE_GOLDEN=1 python -m pytest tests/test_golden_outputs.py``.
+A pymunk with no recorded digests fails: the range in pyproject must hold only tested releases.
 """
 
 from __future__ import annotations
@@ -46,7 +47,12 @@ def _sha(data: bytes) -> str:
 
 
 def _versions() -> dict[str, str]:
-    return {"pymunk": pymunk.version, "numpy": np.__version__}
+    return {"pymunk": pymunk.version, "chipmunk": pymunk.chipmunk_version,
+            "numpy": np.__version__}  # fmt: skip
+
+
+def _key() -> str:
+    return f"pymunk {pymunk.version}"
 
 
 @pytest.fixture(scope="module")
@@ -54,16 +60,21 @@ def golden() -> dict:
     if UPDATE:
         return {"versions": _versions(), "digests": {}}
     recorded = json.loads(GOLDEN.read_text(encoding="utf-8"))
-    if recorded["versions"] != _versions():
-        pytest.skip(f"digests recorded with {recorded['versions']}, running {_versions()}")
-    return recorded
+    assert _key() in recorded, (
+        f"no digests for {_key()} (recorded: {sorted(recorded)}): pyproject's pymunk range must "
+        "hold only releases the suite has digests for"
+    )
+    return recorded[_key()]
 
 
 @pytest.fixture(scope="module", autouse=True)
 def _save(golden):
     yield
     if UPDATE:
-        GOLDEN.write_text(json.dumps(golden, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+        recorded = json.loads(GOLDEN.read_text(encoding="utf-8")) if GOLDEN.exists() else {}
+        recorded = {k: v for k, v in recorded.items() if k.startswith("pymunk ")}
+        recorded[_key()] = golden
+        GOLDEN.write_text(json.dumps(recorded, indent=1, sort_keys=True) + "\n", encoding="utf-8")
 
 
 def _check(golden: dict, name: str, digests: dict[str, str]) -> None:
@@ -73,7 +84,10 @@ def _check(golden: dict, name: str, digests: dict[str, str]) -> None:
     expected = golden["digests"][name]
     changed = sorted(k for k in expected.keys() | digests.keys()
                      if expected.get(k) != digests.get(k))  # fmt: skip
-    assert not changed, f"{name}: {', '.join(changed)} differ from the recorded digests"
+    assert not changed, (
+        f"{name}: {', '.join(changed)} differ from the digests recorded with "
+        f"{golden['versions']} (running {_versions()})"
+    )
 
 
 @pytest.mark.parametrize("name", list(RUNS))

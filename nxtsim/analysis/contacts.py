@@ -143,7 +143,7 @@ def _histogram(values: list[float], width: float) -> dict[str, int]:
 def _contact_of(world) -> tuple[list[float], tuple[float, float], tuple[float, float]] | None:
     """The bar's contacts now: their places across the bar, the wall normal of the one farthest
     forward (the robot leans on it hardest) and the contacts' centroid (world cm)."""
-    contacts = world.bumper_contacts()
+    contacts = world.sensing.bumper_contacts()
     if not contacts:
         return None
     body = world.body

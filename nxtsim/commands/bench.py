@@ -21,6 +21,13 @@ STEP_MS = 250  # ms of simulated time per control step
 
 #: key -> (module in nxtsim.benchmarks, function, keyword arguments, target, unit)
 FIGURES = {
+    "startup": (
+        "startup_bench",
+        "startup_times",
+        {},
+        None,
+        "whole processes against the minimal pymunk script",
+    ),
     "baseline_steps_per_s": ("baseline_bench", "baseline_rate", {}, None, "control steps/s"),
     "physics_steps_per_s": ("physics_bench", "physics_rate", {}, 20000, "control steps/s"),
     "physics_sonar_steps_per_s": (
@@ -43,20 +50,6 @@ FIGURES = {
         {"controller": "wander-3"},
         10000,
         "learning steps/s",
-    ),
-    "wander1_ceiling": (
-        "ceiling_bench",
-        "chipmunk_ceiling",
-        {"controller": "wander-1", "target": 1.7},
-        None,
-        "x the minimal pymunk loop at most, while Chipmunk steps the touching ticks",
-    ),
-    "wander3_ceiling": (
-        "ceiling_bench",
-        "chipmunk_ceiling",
-        {"controller": "wander-3", "target": 0.9},
-        None,
-        "x the minimal pymunk loop at most, while Chipmunk steps the touching ticks",
     ),
     "physics_parallel_speedup_2_procs": ("physics_bench", "parallel_speedup", {}, 1.7, "x"),
     "model_q_updates_per_s": ("model_bench", "bench_model_q_updates", {}, 5e7, "Q-updates/s"),

@@ -180,3 +180,16 @@ def learn_from_logged_steps(learner, rows: list[str], columns: list[str], learn:
             nxt = steps[k + 1][at["a"]] if k + 1 < len(steps) else None
             a_next = int(nxt[1:]) if nxt else int(learner.policy[sp - 1])
         learner.update(s, a, r, sp, a_next)
+
+
+def recorded_physics_changes(out: Path) -> list[str]:
+    """What differs between the physics path and library versions ``out/run.json`` recorded and
+    this process's (:func:`nxtsim.sim.provenance.physics_changes`); a resume that replays
+    differently names them as the cause."""
+    from nxtsim.sim.provenance import physics_changes
+
+    try:
+        recorded = json.loads(read_text_file(out / "run.json", "run file", RunError))
+    except (RunError, ValueError):
+        return []
+    return physics_changes(recorded.get("physics") if isinstance(recorded, dict) else None)

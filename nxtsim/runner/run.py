@@ -46,6 +46,7 @@ from nxtsim.runner.resume import (
     checked_checkpoint,
     learn_from_logged_steps,
     read_logged_steps,
+    recorded_physics_changes,
 )
 from nxtsim.runner.setup import RunTarget, open_target
 from nxtsim.runner.steps_csv import FLUSH_EVERY, REFLEX_COLUMNS, STEP_COLUMNS, StepsCsvSink
@@ -205,7 +206,12 @@ class _Run:
 
     def _save_run_json(self) -> None:
         try:
-            write_atomic(self.out / "run.json", json.dumps(self.opts.to_json(), indent=1) + "\n")
+            record = self.opts.to_json()
+            if self.opts.brick == "sim":
+                from nxtsim.sim.provenance import physics_record
+
+                record["physics"] = physics_record()  # read back by a resume, never as an option
+            write_atomic(self.out / "run.json", json.dumps(record, indent=1) + "\n")
         except OSError as exc:
             raise write_failed(self.out, exc) from None
 
@@ -233,7 +239,7 @@ class _Run:
         on_open = self._save_run_json if self.steps_given else None  # run.json gets the new steps
         if not target.real:  # replayed and verified row by row
             sink = StepsCsvSink(path, header, verify=rows, keep_bytes=keep, run_dir=self.out,
-                                on_open=on_open)  # fmt: skip
+                                on_open=on_open, changes=recorded_physics_changes(self.out))  # fmt: skip
             return sink, 1, learner
         ck_step, ck_learner = self.checkpoint
         if ck_learner is not None:
@@ -384,7 +390,8 @@ class _Run:
         out = self.out
         files = ["steps.csv", "summary.json"]
         write_atomic(out / "summary.json", json.dumps(summary, indent=1) + "\n")
-        timing = {"steps_per_s": sps, "wall_s": wall, "steps": steps_run}
+        timing = {"steps_per_s": sps, "wall_s": wall, "steps": steps_run,
+                  "physics": summary.get("physics")}  # fmt: skip
         if target.stats() is not None:
             timing["link"] = target.stats()
         write_atomic(out / "timing.json", json.dumps(timing, indent=1) + "\n")

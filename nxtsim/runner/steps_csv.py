@@ -144,8 +144,10 @@ class StepsCsvSink:
         run_dir: Path | None = None,
         on_open=None,
         flush_every: int = FLUSH_EVERY,
+        changes: list[str] | None = None,
     ):
         self.flush_every = max(1, int(flush_every))
+        self.changes = changes or []  # what changed since the run began (physics, versions)
         self.verify = verify or []
         self.run_dir = run_dir
         self.path, self.header, self.keep_bytes, self.on_open = path, header, keep_bytes, on_open
@@ -178,10 +180,14 @@ class StepsCsvSink:
     def write(self, step: int, row: str) -> None:
         if step <= len(self.verify):
             if self.verify[step - 1] != row:
+                cause = (
+                    f"since the run began: {', '.join(self.changes)}"
+                    if self.changes
+                    else "the code, the arena or the options changed since the run began"
+                )
                 raise RunError(
                     f"cannot resume {self.run_dir}: step {step} replays differently from the "
-                    "log (the code, the arena or the options changed since the run began); the "
-                    "run folder is left as it was: start a new run"
+                    f"log ({cause}); the run folder is left as it was: start a new run"
                 )
             return
         if self.path is None:

@@ -117,6 +117,15 @@ def battery_summary(steps_csv: Path, spec, task_cls) -> dict[str, Any]:
     }
 
 
+def _physics(opts) -> dict | None:
+    """The physics path and library versions of a simulated run (None on a real brick)."""
+    if opts.brick != "sim":
+        return None
+    from nxtsim.sim.provenance import physics_record
+
+    return physics_record()
+
+
 def _run_facts(task_cls, opts, arena_name: str, steps_done: int, n_steps: int, status: str):
     builtin = Path(task_cls.SOURCE).parent.name == "controllers"
     return {
@@ -128,6 +137,7 @@ def _run_facts(task_cls, opts, arena_name: str, steps_done: int, n_steps: int, s
         "steps_planned": n_steps,
         "status": status,
         "brick": opts.brick,
+        "physics": _physics(opts),
         **recorded_task_fields(task_cls),  # what replay and calibrate read instead of the code
     }
 

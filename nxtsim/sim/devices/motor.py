@@ -22,10 +22,11 @@ class Motor:
     """An NXT servo motor driven open-loop (NXC ``OnFwd``/``OnRev``), with its encoder.
 
     Wheel speed follows a first-order lag, ``speed(t) = target + (s0 - target) exp(-t / tau)``
-    (integrated exactly by the world's motor tick, :meth:`nxtsim.sim.world.World.advance`), toward ``gain * k * (V_eff - V_deadband)`` where
-    ``V_eff = |power| / 100 * V_battery`` (docs/physics.md: ~700 deg/s loaded at power 100 on a
-    full battery). The encoder counts the wheel's rotation in whole degrees, whatever the body does:
-    a wheel slipping against a wall keeps counting (paper 4.3.1).
+    (integrated exactly by :meth:`run_for` at each of the world's motor ticks), toward
+    ``gain * k * (V_eff - V_deadband)`` where ``V_eff = |power| / 100 * V_battery``
+    (docs/physics.md: ~700 deg/s loaded at power 100 on a full battery). The encoder counts the
+    wheel's rotation in whole degrees, whatever the body does: a wheel slipping against a wall
+    keeps counting (paper 4.3.1).
     """
 
     __slots__ = (
@@ -99,6 +100,17 @@ class Motor:
                 s = self.speed_per_v * v_eff
                 return (s if self.power > 0 else -s), self.lag_tau_ms
         return 0.0, self.lag_tau_ms
+
+    def run_for(self, dt_ms: float, target_dps: float, tau_ms: float) -> float:
+        """Run the lag for ``dt_ms`` toward ``target_dps`` with time constant ``tau_ms`` (the
+        values :meth:`lag` gave): the exact solution of the first-order lag moves
+        :attr:`speed_dps`, and the speed's mean over the interval (deg/s, returned) moves
+        :attr:`angle_deg`."""
+        decay = math.exp(-dt_ms / tau_ms)
+        mean_dps = target_dps + (self.speed_dps - target_dps) * tau_ms / dt_ms * (1.0 - decay)
+        self.speed_dps = target_dps + (self.speed_dps - target_dps) * decay
+        self.angle_deg += mean_dps * dt_ms * 0.001
+        return mean_dps
 
     def rotation_count(self) -> int:
         """Whole degrees since the last reset (NXC ``MotorRotationCount``)."""
