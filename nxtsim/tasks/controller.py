@@ -18,7 +18,6 @@ import sys
 from pathlib import Path
 from typing import ClassVar
 
-from nxtsim.errors import ControllerError
 from nxtsim.learning.policy import action_label, state_label
 
 __all__ = ["Controller", "QLearningController"]
@@ -114,21 +113,8 @@ class QLearningController(Controller):
 
     @classmethod
     def check_class(cls) -> None:
-        """Raise ControllerError if the class constants do not describe a task."""
-        where = f"{cls.SOURCE}: {cls.__name__}"
-        for name in ("N_STATES", "N_ACTIONS", "STEP_TIME", "N_STEPS"):
-            v = getattr(cls, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ControllerError(f"{where}.{name} must be a positive integer, got {v!r}")
-        v = cls.PROGRAM_TIME_MS
-        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-            raise ControllerError(f"{where}.PROGRAM_TIME_MS must be an integer >= 0 (ms), got {v!r}")
-        if cls.EXPECTED_POLICY is not None and len(cls.EXPECTED_POLICY) != cls.N_STATES:
-            raise ControllerError(
-                f"{where}.EXPECTED_POLICY needs one set of actions per state "
-                f"({cls.N_STATES}), got {len(cls.EXPECTED_POLICY)}"
-            )
-        for name, n in (("STATE_NAMES", cls.N_STATES), ("ACTION_NAMES", cls.N_ACTIONS)):
-            names = getattr(cls, name)
-            if names and len(names) != n:
-                raise ControllerError(f"{where}.{name} needs {n} names, got {len(names)}")
+        """Raise ControllerError if the class constants do not describe a task (every constant
+        is checked in one place, :func:`nxtsim.tasks.checks.check_task_class`)."""
+        from nxtsim.tasks.checks import check_task_class
+
+        check_task_class(cls)

@@ -30,6 +30,7 @@ from types import ModuleType
 from nxtsim.errors import ControllerError
 from nxtsim.files import looks_like_path
 from nxtsim.learning.policy import ExpectedPolicy
+from nxtsim.tasks.checks import check_task_class, exception_text
 from nxtsim.tasks.controller import Controller, QLearningController
 
 __all__ = [
@@ -91,7 +92,7 @@ def _builtin_lookup(text: str) -> Path | None:
     return names.get(text) or by_key.get(_normalised(text))
 
 
-def _where_it_failed(exc: Exception, path: Path) -> str:
+def _where_it_failed(exc: BaseException, path: Path) -> str:
     tb, line = exc.__traceback__, None
     while tb is not None:
         if Path(tb.tb_frame.f_code.co_filename) == path:
@@ -118,11 +119,14 @@ def _import_path(path: Path) -> ModuleType:
     sys.modules[mod_name] = module
     try:
         spec.loader.exec_module(module)
-    except Exception as exc:  # a broken task file: say where
+    except KeyboardInterrupt:
+        del sys.modules[mod_name]
+        raise
+    except BaseException as exc:  # a broken task file (or one calling sys.exit): say where
         del sys.modules[mod_name]
         raise ControllerError(
-            f"{_where_it_failed(exc, init)}: the task file failed to load: "
-            f"{type(exc).__name__}: {exc}"
+            f"{_where_it_failed(exc, init)}: the task file failed to load: {exception_text(exc)}"
+            + (" (a task file must not end the program)" if isinstance(exc, SystemExit) else "")
         ) from None
     return module
 
@@ -176,10 +180,8 @@ def load_task(name_or_path: str | Path | type) -> type[Controller]:
                 f"unknown task {text!r}: give a built-in name ({', '.join(builtin_tasks())}), "
                 "the path of a .py file, or a package folder, that defines a Controller subclass"
             )
-    if issubclass(cls, QLearningController):
-        cls.check_class()
+    check_task_class(cls)
     return cls
-
 
 
 def task_info(name_or_path: str | Path | type) -> TaskInfo:
