@@ -40,7 +40,13 @@ except ImportError as exc:  # pragma: no cover - depends on the extra
     ) from exc
 
 from nxtsim.errors import ControllerError
-from nxtsim.learning.step import act_and_observe, call_task, first_state, learning_step
+from nxtsim.learning.step import (
+    act_and_observe,
+    call_task,
+    first_state,
+    learning_step,
+    new_task,
+)
 from nxtsim.runner.options import RunOptions
 from nxtsim.runner.setup import build_simulation
 from nxtsim.tasks.controller import QLearningController
@@ -97,7 +103,7 @@ class NxtTaskEnv(gym.Env):
         super().reset(seed=seed)
         sim_seed = int(self.np_random.integers(0, 2**31 - 1)) if seed is None else int(seed)
         self.sim = build_simulation(replace(self.options, seed=sim_seed))
-        self.controller = self.task_cls()
+        self.controller = new_task(self.task_cls)
         call_task(self.controller, "setup", self.sim.brick)
         self.steps = 0
         self.s = first_state(self.controller, self.sim.brick)

@@ -20,6 +20,7 @@ task can model what its NXC program spends computing (docs/physics.md). Whatever
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -33,6 +34,7 @@ __all__ = [
     "first_state",
     "task_error",
     "call_task",
+    "new_task",
     "checked_state",
     "checked_reward",
 ]
@@ -57,14 +59,18 @@ class StepRecord(NamedTuple):
     next_choice: tuple[int, str] | None = None  # SARSA: the action already chosen for sp
 
 
-#: errors a task method raises that pass as they are: already located, or a lost link (the run
-#: saves and says how to resume)
+#: errors a task method raises that pass as they are: already located, a lost link (the run
+#: saves and says how to resume), or Ctrl-C
 _PASSED_THROUGH = (ControllerError, LinkError, KeyboardInterrupt)
 
 
-def task_error(task, method: str, exc: Exception) -> ControllerError:
+def task_error(task, method: str, exc: BaseException) -> ControllerError:
     """A ControllerError naming the task's file, the line in it (the innermost line of the task's
-    own code: its file, or a file of its package), the method and the error."""
+    own code: its file, or a file of its package), the method and the error. A BaseException
+    that is no Exception (``sys.exit()``, ``SystemExit``, ``GeneratorExit``) is named as such:
+    a task must not end the program."""
+    from nxtsim.tasks.checks import exception_text
+
     src = type(task).SOURCE
     package = str(Path(src).parent) + "/" if Path(src).name == "__init__.py" else None
     tb, where = exc.__traceback__, src
@@ -73,32 +79,55 @@ def task_error(task, method: str, exc: Exception) -> ControllerError:
         if name == src or (package and name.startswith(package)):
             where = f"{name}, line {tb.tb_lineno}"
         tb = tb.tb_next
+    extra = ""
+    if not isinstance(exc, Exception):
+        kind = "SystemExit" if isinstance(exc, SystemExit) else "BaseException"
+        extra = f" (the task raised {kind}: a task method must return, not end the program)"
     return ControllerError(
-        f"{where}: {type(task).__name__}.{method}() raised {type(exc).__name__}: {exc}"
+        f"{where}: {type(task).__name__}.{method}() raised {exception_text(exc)}{extra}"
     )
 
 
 def call_task(task, method: str, *args):
-    """Call a task method; anything it raises becomes a ControllerError naming it."""
+    """Call a task method; anything it raises (a BaseException too, but Ctrl-C) becomes a
+    ControllerError naming it."""
     try:
         return getattr(task, method)(*args)
     except _PASSED_THROUGH:
         raise
-    except Exception as exc:
+    except BaseException as exc:
         raise task_error(task, method, exc) from exc
 
 
+def new_task(cls):
+    """``cls()``, the task object of a run; what its ``__init__`` raises is a ControllerError."""
+    try:
+        return cls()
+    except _PASSED_THROUGH:
+        raise
+    except BaseException as exc:
+        task = object.__new__(cls)  # only for the message's file and class names
+        raise task_error(task, "__init__", exc) from exc
+
+
+def _value(value) -> str:
+    from nxtsim.tasks.checks import value_text
+
+    return f"{value_text(value)} ({type(value).__name__})"
+
+
 def checked_state(task, value, n_states: int) -> int:
-    """``observe_state``'s answer as an int in 1..n_states, or a ControllerError saying why not."""
+    """``observe_state``'s answer as an int in 1..n_states, or a ControllerError saying why not.
+    An int or a numpy integer scalar is a state; an array (even of one int) is not."""
     if type(value) is int and 1 <= value <= n_states:  # the common case, checked first
         return value
-    if not isinstance(value, bool) and hasattr(value, "__index__") and not isinstance(value, int):
-        value = value.__index__()  # numpy integers
     where = f"{type(task).SOURCE}: {type(task).__name__}.observe_state()"
+    if isinstance(value, _numpy_integer()):
+        value = int(value)
     if isinstance(value, bool) or not isinstance(value, int):
         raise ControllerError(
-            f"{where} returned {value!r} ({type(value).__name__}); it must return an int "
-            f"state number in 1..{n_states}"
+            f"{where} returned {_value(value)}; it must return an int state number in "
+            f"1..{n_states} (a numpy integer scalar will do; an array will not)"
         )
     if not 1 <= value <= n_states:
         raise ControllerError(
@@ -107,17 +136,34 @@ def checked_state(task, value, n_states: int) -> int:
     return value
 
 
+def _numpy_integer() -> tuple[type, ...]:
+    np = sys.modules.get("numpy")
+    return (np.integer,) if np is not None else ()
+
+
+def _numpy_number() -> tuple[type, ...]:
+    np = sys.modules.get("numpy")
+    return (np.integer, np.floating) if np is not None else ()
+
+
 def checked_reward(task, value) -> float:
-    """``obtain_reward``'s answer as a finite float, or a ControllerError saying why not."""
-    try:
-        number = float(value)
-        if not math.isfinite(number):
-            raise ValueError
-    except (TypeError, ValueError):
+    """``obtain_reward``'s answer as a finite float, or a ControllerError saying why not: an int
+    or a float (or a numpy integer or floating scalar), finite; not a bool, a text or an array."""
+    if type(value) is float:  # the common case, checked first
+        number = value
+    elif isinstance(value, (int, float, *_numpy_number())) and not isinstance(value, bool):
+        try:
+            number = float(value)
+        except OverflowError:  # an int beyond any float
+            number = math.inf
+    else:
+        number = None
+    if number is None or not math.isfinite(number):
         raise ControllerError(
-            f"{type(task).SOURCE}: {type(task).__name__}.obtain_reward() "
-            f"returned {value!r}; it must return a finite number"
-        ) from None
+            f"{type(task).SOURCE}: {type(task).__name__}.obtain_reward() returned "
+            f"{_value(value)}; it must return an int or float, finite (a numpy scalar of those "
+            "kinds will do)"
+        )
     return number
 
 
@@ -162,8 +208,9 @@ def learning_step(
                       update.policy_changed, update, next_choice)  # fmt: skip
 
 
-def act_and_observe(task, brick, s: int, a: int, *, read_battery: bool = False,
-                    program_time: bool = True) -> tuple[int, float]:
+def act_and_observe(
+    task, brick, s: int, a: int, *, read_battery: bool = False, program_time: bool = True
+) -> tuple[int, float]:
     """The middle of a Fig. 1 step: execute ``a``, wait ``STEP_TIME``, observe s', read the
     reward, wait the task's program time; returns ``(s', R)``. The batched runs
     (:mod:`nxtsim.runner.batch`) call it for each robot between one choice and one update of all
@@ -182,7 +229,7 @@ def act_and_observe(task, brick, s: int, a: int, *, read_battery: bool = False,
             brick.wait(task.PROGRAM_TIME_MS)  # the NXC loop's own time after the reward
     except _PASSED_THROUGH:
         raise
-    except Exception as exc:  # a brick's PortError too: the message says where in the task
+    except BaseException as exc:  # a brick's PortError too: the message says where in the task
         if phase == "":
             raise
         raise task_error(task, phase, exc) from exc

@@ -20,7 +20,7 @@ import numpy as np
 
 from nxtsim.errors import RunError
 from nxtsim.learning.batch import BatchLearner
-from nxtsim.learning.step import StepRecord, act_and_observe, call_task, first_state
+from nxtsim.learning.step import StepRecord, act_and_observe, call_task, first_state, new_task
 from nxtsim.robot.ports import OUT_BC
 from nxtsim.runner.options import RunOptions, make_learner
 from nxtsim.runner.recording import RecordingBrick, log_tail
@@ -99,7 +99,7 @@ def run_batch(options: Sequence[RunOptions], on_step: Callable[[BatchStep], None
     trackers = [PolicyTracker(ln, cls.EXPECTED_POLICY) for ln in learners]
     views = [_PolicyView(batch, n) for n in range(len(options))]
     bricks = [RecordingBrick(sim.brick) for sim in sims]
-    tasks = [cls() for _ in options]
+    tasks = [new_task(cls) for _ in options]
     try:
         for task, brick in zip(tasks, bricks, strict=True):
             call_task(task, "setup", brick)

@@ -13,6 +13,9 @@ from collections.abc import Callable
 
 __all__ = ["RecordingBrick", "log_tail", "tail_writer"]
 
+#: what the run reads back from the brick after each step
+_KEPT = frozenset({"inner", "sensors", "counts", "battery", "_sealed"})
+
 
 class RecordingBrick:
     """Forwards every Brick call and remembers the last values the controller read.
@@ -32,6 +35,18 @@ class RecordingBrick:
         self.wait = brick.wait
         self.reset_rotation_count = brick.reset_rotation_count
         self.current_tick = brick.current_tick
+        self._sealed = True
+
+    def __setattr__(self, name, value):
+        """The brick's methods and the readings it keeps cannot be replaced by a task (``brick.wait
+        = None`` would break the run's own wait); a task keeps its values on ``self``."""
+        sealed = self.__dict__.get("_sealed", False)
+        if sealed and (name in _KEPT or callable(getattr(self, name, None))):
+            raise AttributeError(
+                f"brick.{name} belongs to the brick and cannot be replaced: a task calls the "
+                "brick's methods and keeps its own values on self"
+            )
+        object.__setattr__(self, name, value)
 
     def motor_rotation_count(self, port):
         v = self.inner.motor_rotation_count(port)
@@ -52,7 +67,7 @@ class RecordingBrick:
 
     def battery_level(self):
         v = self.inner.battery_level()
-        self.battery = v
+        object.__setattr__(self, "battery", v)
         return v
 
     def __getattr__(self, name):  # anything else a special brick offers
