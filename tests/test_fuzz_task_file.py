@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
+from helpers import cli
 
 from nxtsim.cli import main
 from nxtsim.errors import ControllerError
@@ -277,8 +278,9 @@ def test_setup_finish_and_init_errors_are_reported_and_the_run_is_not_complete(
     assert not summary.exists() or json.loads(summary.read_text())["status"] != "complete"
     if method == "finish":  # all steps ran; a resume after the fix finishes the run
         assert "--resume" in err
-        path.write_text(task_source(), encoding="utf-8")
-        assert main(["run", "--resume", str(out), "--no-plots"]) == 0, capsys.readouterr().err
+        path.write_text(task_source(), encoding="utf-8")  # a new process imports the fixed file
+        done = cli("run", "--resume", str(out), "--no-plots", timeout=120)
+        assert done.returncode == 0, done.stderr
         assert json.loads(summary.read_text())["status"] == "complete"
 
 

@@ -34,8 +34,8 @@ def test_tutorial_controller_runs(tmp_path):
 
 
 def test_the_error_the_tutorial_shows_is_the_one_a_user_gets(tmp_path):
-    """docs/tutorial.md shows the message of a controller that raises, with its file and line:
-    make the change it describes (SPEED = 180) and get that message, exactly."""
+    """docs/tutorial.md shows the message of a task refused when it is loaded (its file, class and
+    constant): make the change it describes (SPEED = 180) and get that message, exactly."""
     text = DOC.read_text()
     code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
     shown = re.search(r"```text\n(error: /home/you/backoff\.py.*?)\n```", text, re.S).group(1)

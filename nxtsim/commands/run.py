@@ -281,13 +281,16 @@ def _run(args: argparse.Namespace) -> int:
                 progress=True,
                 plots=not args.no_plots,
                 debug=debug,
+                exit_at_once=True,
             )
         except RunAlreadyComplete as done:
             print(done)
             return 0
     else:
         opts = options_from_args(args)
-        result = run_task(opts, progress=True, plots=not args.no_plots, debug=debug)
+        result = run_task(
+            opts, progress=True, plots=not args.no_plots, debug=debug, exit_at_once=True
+        )
     s = result.summary
     cls = load_task(s["controller"] if not args.resume else result.summary["controller"])
     print(

@@ -3,14 +3,17 @@
 The loop knows no file: the sinks (steps.csv, checkpoint, progress, and the caller's ``on_step``)
 take each step's :class:`StepEvent`. Stopping is part of the API: raise :class:`StopRun` from a
 sink or a hook (the viewer's "save and stop", the debugger's "q"), or let :class:`StopOnSignal`
-turn Ctrl-C or SIGTERM into a stop at the end of the step.
+turn Ctrl-C or SIGTERM into a stop at the end of the step (or at once, in the task's own code).
 """
 
 from __future__ import annotations
 
+import os
 import signal
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from nxtsim.learning.step import StepRecord, first_state, learning_step, reflex_step
@@ -25,20 +28,87 @@ class StopRun(Exception):
 
 
 class StopOnSignal:
-    """While active, Ctrl-C and SIGTERM ask the loop to stop at the end of the step (raised inside
-    pymunk's C callbacks an exception would be swallowed, and a whole step keeps the logs
-    consistent). A second Ctrl-C interrupts at once. Off the main thread it does nothing."""
+    """While active, Ctrl-C and SIGTERM stop the run, which then saves everything and says how to
+    resume it.
 
-    def __init__(self):
+    The first signal asks the loop to stop at the end of the step (a whole step keeps the logs
+    consistent), unless the task's own code is running: a task method that loops or sleeps may
+    never end its step, so there a ``KeyboardInterrupt`` is raised at once and the run stops after
+    the last whole step. When the signal arrives inside a pymunk callback, where an exception
+    would be swallowed, it is retried every ``RETRY_S`` seconds (a ``SIGALRM`` timer, where the
+    system has one) until the task's code runs or the step ends. A second signal ends at once:
+    with ``exit_at_once`` (the command line) the process exits with status 130 whatever the task
+    does with exceptions, the run folder keeping its last checkpoint; otherwise a
+    ``KeyboardInterrupt`` is raised where the program is. Off the main thread it does nothing.
+    """
+
+    RETRY_S = 0.05
+
+    def __init__(self, task_source: str | None = None, *, exit_at_once: bool = False,
+                 resume_hint: str = ""):  # fmt: skip
         self.reason: str | None = None
+        self.exit_at_once, self.resume_hint = exit_at_once, resume_hint
         self._old: dict = {}
+        self._alarm_old = None
+        path = Path(task_source) if task_source else None
+        self._task_file = str(path) if path else None
+        self._task_dir = str(path.parent) + os.sep if path and path.name == "__init__.py" else None
+        self._callbacks: tuple[str, ...] = ()
+
+    def _in_task(self, frame) -> bool:
+        """True when the innermost frames are the task's own code, not inside a pymunk
+        callback (pymunk's Python wrappers of its C callbacks swallow what is raised in them)."""
+        while frame is not None:
+            name = frame.f_code.co_filename
+            if self._callbacks and name.startswith(self._callbacks):
+                return False
+            if name == self._task_file or (self._task_dir and name.startswith(self._task_dir)):
+                return True
+            frame = frame.f_back
+        return False
 
     def _on_signal(self, signum, frame) -> None:
-        if signum == signal.SIGINT and self.reason is not None:
-            raise KeyboardInterrupt
+        if self.reason is not None:
+            self._second(signum)
         self.reason = "SIGTERM" if signum == signal.SIGTERM else "Ctrl-C"
+        self._interrupt_task(frame)
+
+    def _second(self, signum) -> None:
+        self._disarm()
+        if not self.exit_at_once:
+            raise KeyboardInterrupt
+        what = "SIGTERM" if signum == signal.SIGTERM else "Ctrl-C"
+        os.write(2, f"\nsecond {what}: stopped at once, without saving the step it was in; the "
+                    f"run keeps its last checkpoint{self.resume_hint}\n".encode())  # fmt: skip
+        os._exit(130)
+
+    def _interrupt_task(self, frame) -> None:
+        if self._in_task(frame):
+            self._disarm()
+            raise KeyboardInterrupt
+        self._arm()
+
+    def _on_alarm(self, signum, frame) -> None:
+        if self.reason is not None:
+            self._interrupt_task(frame)
+
+    def _arm(self) -> None:
+        if self._alarm_old is not None or not hasattr(signal, "setitimer"):
+            return
+        self._alarm_old = signal.signal(signal.SIGALRM, self._on_alarm)
+        signal.setitimer(signal.ITIMER_REAL, self.RETRY_S, self.RETRY_S)
+
+    def _disarm(self) -> None:
+        if self._alarm_old is None:
+            return
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, self._alarm_old)
+        self._alarm_old = None
 
     def __enter__(self) -> StopOnSignal:
+        pymunk = sys.modules.get("pymunk")
+        if pymunk is not None and getattr(pymunk, "__file__", None):
+            self._callbacks = (str(Path(pymunk.__file__).parent) + os.sep,)
         for sig in (signal.SIGTERM, signal.SIGINT):
             try:
                 self._old[sig] = signal.signal(sig, self._on_signal)
@@ -47,6 +117,7 @@ class StopOnSignal:
         return self
 
     def __exit__(self, *exc) -> None:
+        self._disarm()
         for sig, handler in self._old.items():
             signal.signal(sig, handler)
 

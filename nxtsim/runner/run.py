@@ -32,10 +32,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from nxtsim.errors import LinkError, RunError
-from nxtsim.learning.step import call_task
+from nxtsim.errors import ControllerError, LinkError, RunError
+from nxtsim.learning.step import call_task, new_task
 from nxtsim.robot.ports import OUT_BC
-from nxtsim.runner.checkpoint import CheckpointSink, save_checkpoint
+from nxtsim.runner.checkpoint import CheckpointSink, exploit_learner, save_checkpoint
 from nxtsim.runner.hooks import DebugSink, HookSink
 from nxtsim.runner.loop import RunLoop, StopOnSignal, StopRun
 from nxtsim.runner.options import RunOptions, make_learner, resume_options
@@ -105,25 +105,6 @@ def _battery_every(target: RunTarget) -> int:
     return 0 if target.brick is target.sim.brick else 1
 
 
-def _exploit_learner(opts: RunOptions, task_cls, learner):
-    from nxtsim.learning.qlearning import Greedy, Learner
-
-    path = Path(opts.exploit) / "checkpoint.json"
-    try:
-        ck = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise RunError(f"exploit {opts.exploit}: cannot read {path}: {exc}") from None
-    saved = Learner.from_state_dict(ck["learner"])
-    if (saved.n_states, saved.n_actions) != (learner.n_states, learner.n_actions):
-        raise RunError(
-            f"exploit {opts.exploit}: that run learned a {saved.n_states} x "
-            f"{saved.n_actions} task, not {task_cls.NAME} ({learner.n_states} x {learner.n_actions})"
-        )
-    saved.exploration = Greedy()
-    saved.rng = learner.rng
-    return saved
-
-
 def run_task(
     opts: RunOptions | None = None,
     *,
@@ -135,6 +116,7 @@ def run_task(
     sim=None,
     on_step=None,
     write_files: bool = True,
+    exit_at_once: bool = False,
     **kwargs,
 ) -> RunResult:
     """Run a task as ``nxtsim run`` does; returns the summary.
@@ -144,7 +126,9 @@ def run_task(
     that has made all its steps raises :class:`~nxtsim.runner.resume.RunAlreadyComplete`. ``brick``/``sim`` pass an already built Brick or Simulation (the viewer
     does); ``on_step(info)`` is called after every step with a dict of what happened (the viewer
     draws from it) and may raise :class:`StopRun`. ``debug(update, learner, task_cls)`` is shown
-    each update (``--debug``); it may raise :class:`StopRun` too.
+    each update (``--debug``); it may raise :class:`StopRun` too. Ctrl-C or SIGTERM stop the run
+    (:class:`~nxtsim.runner.loop.StopOnSignal`); a second one raises KeyboardInterrupt, or with
+    ``exit_at_once`` (the command line) ends the process at once.
     """
     steps_given = False
     if resume is not None:
@@ -157,7 +141,9 @@ def run_task(
         opts = RunOptions(**kwargs)
     elif kwargs:
         raise TypeError("give either opts or keyword options, not both")
-    return _Run(opts, resume is not None, write_files, steps_given).execute(
+    run = _Run(opts, resume is not None, write_files, steps_given)
+    run.exit_at_once = exit_at_once
+    return run.execute(
         progress=progress, plots=plots, debug=debug, brick=brick, sim=sim, on_step=on_step
     )
 
@@ -184,6 +170,7 @@ class _Run:
         self.logged = None  # a resume: the steps already logged (resume.LoggedSteps)
         self.checkpoint: tuple[int, Any] = (0, None)  # a real brick's resume: its step, learner
         self.header = STEP_COLUMNS if self.learning else REFLEX_COLUMNS
+        self.exit_at_once = False  # a second Ctrl-C ends the process (the command line)
 
     def _prepare_out(self) -> None:
         """Make (or, resuming, read and check) the run folder; nothing is changed in a folder
@@ -216,7 +203,7 @@ class _Run:
             return None
         learner = make_learner(self.cls, self.opts, child_rng(self.opts.seed, "learner"))
         if self.opts.exploit:
-            learner = _exploit_learner(self.opts, self.cls, learner)
+            learner = exploit_learner(self.opts, self.cls, learner)
         return learner
 
     def _steps_sink(self, target: RunTarget, learner):
@@ -283,9 +270,10 @@ class _Run:
             sinks.append(bar)
         if self.out is not None and self.learning:
             sinks.append(CheckpointSink(self.out, self.opts.checkpoint_every, csv.verify_upto, csv))
-        stop = StopOnSignal()
+        hint = f": continue with: nxtsim run --resume {self.out}" if self.out else ""
+        stop = StopOnSignal(self.cls.SOURCE, exit_at_once=self.exit_at_once, resume_hint=hint)
         loop = RunLoop(
-            task=self.cls(),
+            task=new_task(self.cls),
             brick=recording,
             start=start,
             n_steps=self.n_steps,
@@ -300,24 +288,48 @@ class _Run:
         )
         t0 = time.perf_counter()
         try:
-            status, message = self._loop(loop, stop, target, csv, bar)
+            try:
+                status, message = self._loop(loop, stop, target, csv, bar)
+            except ControllerError as exc:  # the task failed: save what it learned, say so
+                raise self._task_failed(loop, csv, exc) from None
             wall = time.perf_counter() - t0
             replaying = loop.done < csv.written_upto  # stopped before the log's end
             return self._finish(loop, target, status, message, wall, plots, not replaying)
         except OSError as exc:  # a full disk, a folder removed under the run...
             raise write_failed(self.out, exc) from None
 
+    def _task_failed(self, loop: RunLoop, csv, exc: ControllerError) -> ControllerError:
+        """The error of a task method that failed (``finish`` too), once the checkpoint of the
+        last whole step is saved (unless the run was still replaying its log): the run is not
+        complete, and the message says how to resume it."""
+        out = self.out
+        if out is not None and self.learning and loop.done >= csv.written_upto:
+            try:
+                save_checkpoint(out, loop.done, loop.learner, "task-error")
+            except OSError as write_exc:
+                return write_failed(out, write_exc)
+        if out is None or loop.done == 0:  # nothing to resume: the run starts over
+            return exc
+        return ControllerError(
+            f"{exc}; the run stopped at step {loop.done}, not complete: after fixing the task, "
+            f"continue with: nxtsim run --resume {out}"
+        )
+
     def _loop(self, loop: RunLoop, stop, target: RunTarget, csv, bar) -> tuple[str, str | None]:
+        """Setup, the steps and (when all are done) the task's ``finish``, under ``stop``."""
         status, message = "complete", None
+        loop.done = loop.start - 1
         try:
             with stop:
                 call_task(loop.task, "setup", loop.brick)
                 loop.run_learning() if self.learning else loop.run_reflex()
-            loop.done = self.n_steps
+                loop.done = self.n_steps
+                call_task(loop.task, "finish", loop.brick)
         except (KeyboardInterrupt, StopRun) as exc:
             status = "interrupted"
             message = (
-                f"stopped at step {loop.done} ({exc if isinstance(exc, StopRun) else 'Ctrl-C'}); "
+                f"stopped at step {loop.done} "
+                f"({exc if isinstance(exc, StopRun) else stop.reason or 'Ctrl-C'}); "
                 f"continue with: nxtsim run --resume {self.out}"
             )
         except LinkError as exc:
