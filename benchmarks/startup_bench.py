@@ -17,12 +17,9 @@ import tempfile
 import time
 from pathlib import Path
 
-__all__ = ["startup_times", "TARGETS"]
+__all__ = ["startup_times"]
 
 MINIMAL = Path(__file__).with_name("minimal_wander.py")
-#: figure -> (target, "max" for a ratio or a time that must stay below it)
-TARGETS = {"default_run_over_minimal": 2.0, "default_run_plots_over_minimal": 4.0,
-           "startup_s": 0.3}  # fmt: skip
 
 
 def _timed(argv: list[str]) -> float:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from helpers import cli
 from nxtsim.benchmarks.baseline_bench import baseline_loop, baseline_robot
 
@@ -32,3 +34,19 @@ def test_bench_json_reports_the_baseline():
     assert out.returncode == 0, out.stderr
     figures = json.loads(out.stdout)
     assert figures["baseline_steps_per_s"] > 0
+
+
+def test_the_start_up_figure_times_whole_processes_against_the_minimal_script(tmp_path):
+    from nxtsim.benchmarks.minimal_wander import main as minimal
+    from nxtsim.benchmarks.startup_bench import startup_times
+
+    minimal(str(tmp_path / "m.csv"), steps=300)  # the reference does the task: it meets walls
+    rows = (tmp_path / "m.csv").read_text().splitlines()
+    assert len(rows) == 301 and any(r.split(",")[3] != "1" for r in rows[1:])
+    figures = startup_times(rounds=1)
+    assert set(figures) == {"minimal_script_s", "default_run_s", "default_run_plots_s",
+                            "startup_s", "default_run_over_minimal",
+                            "default_run_plots_over_minimal"}  # fmt: skip
+    assert figures["default_run_plots_s"] > figures["startup_s"] > 0
+    assert figures["default_run_over_minimal"] == pytest.approx(
+        figures["default_run_s"] / figures["minimal_script_s"])

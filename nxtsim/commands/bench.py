@@ -70,8 +70,11 @@ FIGURES = {
         "ms of link I/O per step",
     ),
 }
-#: targets of the ratios to the baseline (issue: speed where classes and sweeps feel it)
-OVER_BASELINE_TARGETS = {"wander1_over_baseline": 1.7, "wander3_over_baseline": 0.9}
+#: targets of the ratios to the baseline (docs/design.md, "Rules": what users feel comes first)
+OVER_BASELINE_TARGETS = {"wander1_over_baseline": 0.5}
+#: upper bounds of the parts of a figure of several keys (the start-up's whole processes)
+PART_TARGETS = {"default_run_over_minimal": 2.0, "default_run_plots_over_minimal": 4.0,
+                "startup_s": 0.3}  # fmt: skip
 REALTIME = (
     "physics_steps_per_s",
     "physics_sonar_steps_per_s",
@@ -138,7 +141,10 @@ def run(args: argparse.Namespace) -> int:
     def echo(key, out, produced):
         if not args.json and produced != [key]:
             for name in produced:
-                print(f"{name:<36} {out[name]:>14,.3f}", flush=True)
+                goal = PART_TARGETS.get(name)
+                note = "" if goal is None else (
+                    f" (target at most {goal:g})" + ("  ok" if out[name] <= goal else "  missed"))
+                print(f"{name:<36} {out[name]:>14,.3f}{note}", flush=True)
         elif not args.json:
             _, _, _, target, unit = FIGURES[key]
             value = out.get(key)

@@ -6,7 +6,8 @@ it), and compared on ``--resume`` so that a run that replays differently names t
 
 from __future__ import annotations
 
-import importlib.metadata
+import importlib.util
+from pathlib import Path
 
 import numpy as np
 import pymunk
@@ -17,9 +18,19 @@ __all__ = ["physics_record", "physics_changes"]
 
 
 def _installed(package: str) -> str | None:
+    """The installed version of ``package``, without importing it: the name of its
+    ``NAME-VERSION.dist-info`` folder (the wheel layout; importlib.metadata would cost a run
+    ~20 ms of imports), else importlib.metadata's answer; None where it is not installed."""
+    spec = importlib.util.find_spec(package)
+    if spec is None or not spec.origin:
+        return None
+    for info in Path(spec.origin).parent.parent.glob(f"{package}-*.dist-info"):
+        return info.name[len(package) + 1 : -len(".dist-info")]
+    from importlib import metadata
+
     try:
-        return importlib.metadata.version(package)
-    except importlib.metadata.PackageNotFoundError:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
         return None
 
 
