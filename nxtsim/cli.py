@@ -2,7 +2,9 @@
 
 Each command module defines ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``,
 and imports anything heavy inside ``run`` so that ``nxtsim --help`` stays fast. Errors from
-:mod:`nxtsim.errors` are printed as one line, ``error: ...``, with exit status 2.
+:mod:`nxtsim.errors` are printed as one line, ``error: ...``, with exit status 2; so is an OSError
+that reaches this level (an output that cannot be written: a full disk), named by
+:func:`nxtsim.atomic.describe_os_error` with the file and the system's reason.
 """
 
 from __future__ import annotations
@@ -77,6 +79,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _output_closed()
     except NxtsimError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a full disk, a file-size limit, a folder removed under us...
+        from nxtsim.atomic import describe_os_error
+
+        print(f"error: {describe_os_error(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

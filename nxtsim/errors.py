@@ -19,6 +19,7 @@ __all__ = [
     "LinkError",
     "DisplayError",
     "ProgramError",
+    "OutputError",
 ]
 
 
@@ -78,3 +79,7 @@ class DisplayError(NxtsimError):
 class ProgramError(NxtsimError):
     """A brick program (.rxe/.nxc) cannot be loaded or stopped with a firmware error (names the
     file, the section or instruction, and what the firmware allows)."""
+
+
+class OutputError(NxtsimError):
+    """An output file cannot be written there (a folder, a device, the wrong suffix)."""

@@ -8,17 +8,9 @@ import shutil
 import subprocess
 
 import pytest
-from helpers import cli
+from helpers import cli, one_line_error
 
 from nxtsim.runner.run import RunOptions, run_task
-
-
-def one_line_error(proc) -> str:
-    assert proc.returncode == 2, (proc.returncode, proc.stderr)
-    assert "Traceback" not in proc.stderr, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: ") and len(lines[0]) < 400, lines
-    return lines[0]
 
 
 @pytest.fixture

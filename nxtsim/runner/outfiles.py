@@ -1,57 +1,24 @@
 """Writing a run folder safely: atomic files, a usable out folder, one run at a time, clear errors.
 
 ``summary.json``, ``timing.json``, ``checkpoint.json``, ``run.json`` and the Octave log are written
-whole or not at all (:func:`write_atomic`: a temporary file of a unique name in the same folder,
-renamed over the old one), so a full disk or two resumes at once never leave a 0-byte or half
-file. :func:`prepare_out_folder` turns every reason a folder cannot hold a run (a regular file,
-``/dev/null``, a read-only place, a name longer than the system allows) into one line naming the
-folder; :func:`lock_run_folder` refuses a second nxtsim in the same folder;
-:func:`write_failed` is the message of a write that failed during a run (a full disk).
+whole or not at all (:func:`write_atomic`, the one of :mod:`nxtsim.atomic` that every output file
+of nxtsim is written with), so a full disk or two resumes at once never leave a 0-byte or half
+file. :func:`prepare_out_folder` turns every reason a folder cannot hold a run (a folder holding
+files already, a regular file, ``/dev/null``, a read-only place, a name longer than the system
+allows) into one line naming the folder; :func:`lock_run_folder` refuses a second nxtsim in the
+same folder; :func:`write_failed` is the message of a write that failed during a run (a full disk).
 """
 
 from __future__ import annotations
 
 import errno
 import os
-import tempfile
 from pathlib import Path
 
+from nxtsim.atomic import short_path, write_atomic
 from nxtsim.errors import RunError
 
 __all__ = ["write_atomic", "prepare_out_folder", "lock_run_folder", "write_failed", "short_path"]
-
-SHOWN_PATH_CHARS = 120  # characters of a path shown in a message (PATH_MAX is 4096)
-_UMASK = os.umask(0)  # read once (it can only be read by setting it), then put back
-os.umask(_UMASK)
-
-
-def short_path(path: str | Path) -> str:
-    """``path`` as text, shortened in the middle when it is too long to show on one line."""
-    text = str(path)
-    if len(text) <= SHOWN_PATH_CHARS:
-        return text
-    half = SHOWN_PATH_CHARS // 2
-    return f"{text[:half]}...{text[-half:]} ({len(text)} characters)"
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` all at once: readers see the old file or the new one, never a
-    part. The temporary file has a unique name, so two writers never share it; on any failure it
-    is removed and the OSError is raised."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.chmod(tmp, 0o666 & ~_UMASK)  # the permissions of any file the user creates
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 def _reason(exc: OSError) -> str:
@@ -66,10 +33,11 @@ def _reason(exc: OSError) -> str:
 
 def prepare_out_folder(out: Path) -> None:
     """Create the run folder ``out`` (and its parents), or raise one line saying why it cannot
-    hold a new run (one is there already, it is a file, it cannot be written)."""
+    hold a new run (a run or other files are there already, it is a file, it cannot be
+    written): a new run never replaces a file it did not write."""
     shown = short_path(out)
     try:
-        if (out / "steps.csv").exists():
+        if os.path.lexists(out / "steps.csv"):
             raise RunError(
                 f"{shown} already holds a run: choose another out folder, or continue it "
                 f"with nxtsim run --resume {shown}"
@@ -77,6 +45,13 @@ def prepare_out_folder(out: Path) -> None:
         if out.exists() and not out.is_dir():
             kind = "a file" if out.is_file() else "a device or other special file"
             raise RunError(f"out folder {shown}: it is {kind}, not a folder: name a folder")
+        held = sorted(os.listdir(out)) if out.is_dir() else []
+        if held:
+            more = f" and {len(held) - 3} more" if len(held) > 3 else ""
+            raise RunError(
+                f"{shown} is not empty (it holds {', '.join(held[:3])}{more}): choose another "
+                "out folder, a new or an empty one"
+            )
         out.mkdir(parents=True, exist_ok=True)
         if not os.access(out, os.W_OK | os.X_OK):
             raise RunError(f"out folder {shown}: no permission to write there (read-only)")
@@ -120,7 +95,9 @@ def write_failed(out: Path | None, exc: OSError) -> RunError:
     """The one-line error of a write that failed during a run (a full disk): what failed, that
     the steps logged so far are kept, and how to continue."""
     where = short_path(exc.filename) if exc.filename else short_path(out)
-    return RunError(
+    error = RunError(
         f"cannot write {where}: {_reason(exc)}; the steps logged so far are kept: free some "
         f"space, then continue with: nxtsim run --resume {short_path(out)}"
     )
+    error.os_error = exc  # for a caller whose run folder is a temporary one (nxtsim collect)
+    return error
