@@ -3,7 +3,8 @@
 Written every ``checkpoint_every`` steps, and at the end of the run (complete, Ctrl-C, SIGTERM or a
 lost link), atomically (:func:`~nxtsim.runner.outfiles.write_atomic`: a temporary file of a
 unique name renamed over the old one). A resume reads it back through
-:func:`nxtsim.runner.resume.checked_checkpoint`.
+:func:`nxtsim.runner.resume.checked_checkpoint`; ``--exploit DIR`` through
+:func:`load_exploit_learner`, before the new run writes anything.
 """
 
 from __future__ import annotations
@@ -11,9 +12,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from nxtsim.errors import RunError
 from nxtsim.runner.outfiles import write_atomic
 
-__all__ = ["save_checkpoint", "CheckpointSink"]
+__all__ = ["save_checkpoint", "CheckpointSink", "load_exploit_learner"]
 
 
 def save_checkpoint(out: Path, step: int, learner, status: str = "running") -> None:
@@ -38,3 +40,30 @@ class CheckpointSink:
         if self.every and step % self.every == 0 and step > self.after:
             self.steps.flush()
             save_checkpoint(self.out, step, event.learner)
+
+
+def load_exploit_learner(exploit: str, task_cls: type):
+    """The learner saved in ``exploit``'s ``checkpoint.json``, checked to fit ``task_cls``;
+    a RunError names the folder and what is wrong with it."""
+    from nxtsim.files import read_text_file
+    from nxtsim.learning.qlearning import Learner
+
+    path = Path(exploit) / "checkpoint.json"
+    where = f"--exploit {exploit}"
+    try:
+        text = read_text_file(path, "checkpoint of the run to exploit", RunError)
+        saved = Learner.from_state_dict(json.loads(text)["learner"])
+    except RunError as exc:
+        raise RunError(f"{where}: {exc}") from None
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise RunError(
+            f"{where}: {path} does not hold a learner saved by nxtsim run "
+            f"({type(exc).__name__}: {str(exc)[:80]})"
+        ) from None
+    sizes = (task_cls.N_STATES, task_cls.N_ACTIONS)
+    if (saved.n_states, saved.n_actions) != sizes:
+        raise RunError(
+            f"{where}: that run learned a {saved.n_states} x {saved.n_actions} task, not "
+            f"{task_cls.NAME} ({sizes[0]} x {sizes[1]})"
+        )
+    return saved

@@ -35,7 +35,7 @@ from typing import Any
 from nxtsim.errors import LinkError, RunError
 from nxtsim.learning.step import call_task
 from nxtsim.robot.ports import OUT_BC
-from nxtsim.runner.checkpoint import CheckpointSink, save_checkpoint
+from nxtsim.runner.checkpoint import CheckpointSink, load_exploit_learner, save_checkpoint
 from nxtsim.runner.hooks import DebugSink, HookSink
 from nxtsim.runner.loop import RunLoop, StopOnSignal, StopRun
 from nxtsim.runner.options import RunOptions, make_learner, resume_options
@@ -105,25 +105,6 @@ def _battery_every(target: RunTarget) -> int:
     return 0 if target.brick is target.sim.brick else 1
 
 
-def _exploit_learner(opts: RunOptions, task_cls, learner):
-    from nxtsim.learning.qlearning import Greedy, Learner
-
-    path = Path(opts.exploit) / "checkpoint.json"
-    try:
-        ck = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise RunError(f"exploit {opts.exploit}: cannot read {path}: {exc}") from None
-    saved = Learner.from_state_dict(ck["learner"])
-    if (saved.n_states, saved.n_actions) != (learner.n_states, learner.n_actions):
-        raise RunError(
-            f"exploit {opts.exploit}: that run learned a {saved.n_states} x "
-            f"{saved.n_actions} task, not {task_cls.NAME} ({learner.n_states} x {learner.n_actions})"
-        )
-    saved.exploration = Greedy()
-    saved.rng = learner.rng
-    return saved
-
-
 def run_task(
     opts: RunOptions | None = None,
     *,
@@ -179,6 +160,9 @@ class _Run:
                 raise
             raise RunError(f"{Path(opts.out) / 'run.json'}: {exc}") from None
         self.n_steps = opts.n_steps(self.cls)
+        self.exploit = None  # the learner of --exploit DIR, read before anything is written
+        if self.learning and opts.exploit:
+            self.exploit = load_exploit_learner(opts.exploit, self.cls)
         self.out: Path | None = None
         self.lock = None
         self.logged = None  # a resume: the steps already logged (resume.LoggedSteps)
@@ -214,10 +198,14 @@ class _Run:
 
         if not self.learning:
             return None
+        from nxtsim.learning.qlearning import Greedy
+
         learner = make_learner(self.cls, self.opts, child_rng(self.opts.seed, "learner"))
-        if self.opts.exploit:
-            learner = _exploit_learner(self.opts, self.cls, learner)
-        return learner
+        if self.exploit is None:
+            return learner
+        self.exploit.exploration = Greedy()  # the saved policy, followed without exploring
+        self.exploit.rng = learner.rng
+        return self.exploit
 
     def _steps_sink(self, target: RunTarget, learner):
         """The steps.csv sink, the first step to run and the learner (a real resume loads it)."""
