@@ -44,14 +44,25 @@ def collect_model(
     progress: bool = False,
 ) -> tuple[FrequentistModel, Path | None]:
     """Run ``controller`` with uniformly random actions and return its model (saved to ``out``
-    when given). Provenance: task, controller, arena, steps, seed, counts, source."""
+    when given; a name not ending in ``.npz`` is refused before the run). Provenance: task,
+    controller, arena, steps, seed, counts, source."""
+    from nxtsim.atomic import check_output_file, with_filename
+    from nxtsim.errors import ModelError, RunError
     from nxtsim.runner.run import RunOptions, run_task
+
+    if out is not None:
+        check_output_file(out, "--out", ".npz", ModelError)
 
     run_dir = Path(keep_run) if keep_run else Path(tempfile.mkdtemp(prefix="nxtsim-collect-"))
     try:
         opts = RunOptions(controller=controller, arena=arena, steps=steps, seed=seed,
                           out=str(run_dir), epsilon=1.0)  # fmt: skip
-        result = run_task(opts, progress=progress, plots=False)
+        try:
+            result = run_task(opts, progress=progress, plots=False)
+        except RunError as exc:  # a full disk: the temporary run is removed, not resumable
+            if keep_run or getattr(exc, "os_error", None) is None:
+                raise
+            raise with_filename(exc.os_error, run_dir) from None
         s = result.summary
         q = s.get("q") or []
         model = FrequentistModel.from_steps_csv(

@@ -22,6 +22,7 @@ remaining convergence error, ``2 tol / (1 - gamma)``).
 
 from __future__ import annotations
 
+import io
 import json
 import os
 from dataclasses import dataclass, field
@@ -29,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nxtsim.atomic import check_output_file, write_atomic
 from nxtsim.errors import ModelError
 from nxtsim.learning.policy import ExpectedPolicy, parse_label
 from nxtsim.runner.steps_csv import read_steps
@@ -233,23 +235,24 @@ class FrequentistModel:
         return cls.from_transitions(rows_s, rows_a, rows_sp, rows_r, n_states, n_actions, prov)
 
     # ------------------------------------------------------------------ files
-    def save(self, path: str | os.PathLike) -> Path:
-        """Write a ``.npz`` file holding the counts, reward sums and the provenance (JSON)."""
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_name(path.name + ".npz")
+    def save(self, path: str | os.PathLike, flag: str = "--out") -> Path:
+        """Write a ``.npz`` file holding the counts, reward sums and the provenance (JSON),
+        whole or not at all (an older file of that name stays intact if the write fails); a
+        ``path`` not ending in ``.npz`` is refused (ModelError naming ``flag``)."""
+        path = check_output_file(path, flag, ".npz", ModelError)
         path.parent.mkdir(parents=True, exist_ok=True)
         prov = dict(self.provenance)
         prov["counts"] = self.n_samples
+        data = io.BytesIO()  # the zip is built in memory, then written at once
         np.savez_compressed(
-            path,
+            data,
             format_version=np.array(MODEL_FORMAT_VERSION),
             counts=self.counts,
             reward_sum=self.reward_sum,
             reward_sq_sum=self.reward_sq_sum,
             provenance=np.array(json.dumps(prov, default=str)),
         )
-        return path
+        return write_atomic(path, data.getvalue())
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> FrequentistModel:

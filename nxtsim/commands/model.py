@@ -20,7 +20,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from nxtsim.analysis.model import FrequentistModel
+    from nxtsim.atomic import check_output_file
+    from nxtsim.errors import ModelError
 
+    check_output_file(args.out, "--out", ".npz", ModelError)  # before the log is read
     model = FrequentistModel.from_steps_csv(
         args.steps_csv, args.task, n_states=args.n_states, n_actions=args.n_actions
     )
