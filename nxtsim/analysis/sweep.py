@@ -32,6 +32,7 @@ folder skips the units it already has), ``curves.jsonl``, and the PNGs of :mod:`
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import json
 import math
@@ -46,6 +47,7 @@ import numpy as np
 from nxtsim.analysis.executors import map_units
 from nxtsim.analysis.sweep_folder import claim_sweep_folder, sweep_identity
 from nxtsim.analysis.sweep_physics import physics_batches, run_physics_batch, run_physics_unit
+from nxtsim.atomic import write_atomic, writing
 from nxtsim.errors import OptionError, RunError
 
 __all__ = [
@@ -322,13 +324,13 @@ def _fmt(v) -> str:
 
 
 def write_results(path: Path, rows: Iterable[dict]) -> None:
-    tmp = path.with_suffix(".tmp")
-    with open(tmp, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(RESULT_COLUMNS)
-        for r in rows:
-            w.writerow([_fmt(r.get(c)) for c in RESULT_COLUMNS])
-    os.replace(tmp, path)
+    """``results.csv``, written whole or not at all."""
+    text = io.StringIO(newline="")
+    w = csv.writer(text)
+    w.writerow(RESULT_COLUMNS)
+    for r in rows:
+        w.writerow([_fmt(r.get(c)) for c in RESULT_COLUMNS])
+    write_atomic(path, text.getvalue())
 
 
 def run_sweep(
@@ -365,32 +367,29 @@ def run_sweep(
             key = unit_key(u)
             done[key] = r
             if log is not None:
-                log.write(json.dumps({"key": key, "result": r}) + "\n")
-                log.flush()
+                with writing(log.name):
+                    log.write(json.dumps({"key": key, "result": r}) + "\n")
+                    log.flush()
                 write_results(outdir / "results.csv", aggregate(units, done))
             if bar is not None:
                 bar.update(1)
     finally:
         if log is not None:
-            log.close()
+            with writing(log.name):
+                log.close()
         if bar is not None:
             bar.close()
     rows = aggregate(units, done)
     if outdir is not None:
         write_results(outdir / "results.csv", rows)
-        with open(outdir / "curves.jsonl", "w") as fh:
-            for u in units:
-                r = done.get(unit_key(u))
-                if r and r.get("curve"):
-                    fh.write(json.dumps({"key": _grid_key(u), **{k: u[k] for k in _GRID_FIELDS},
-                                         "curve": r["curve"]}) + "\n")  # fmt: skip
+        lines = [json.dumps({"key": _grid_key(u), **{k: u[k] for k in _GRID_FIELDS},
+                             "curve": r["curve"]})
+                 for u in units if (r := done.get(unit_key(u))) and r.get("curve")]  # fmt: skip
+        write_atomic(outdir / "curves.jsonl", "".join(line + "\n" for line in lines))
         if plots and rows:
             from nxtsim.analysis.plots import plot_sweep, sweep_subject
 
-            plot_sweep(
-                rows,
-                [json.loads(x) for x in (outdir / "curves.jsonl").read_text().splitlines()],
-                outdir,
-                subject=sweep_subject(units),
-            )
+            with writing(outdir):
+                curves = [json.loads(line) for line in lines]  # as a reader of the file sees them
+                plot_sweep(rows, curves, outdir, subject=sweep_subject(units))
     return rows

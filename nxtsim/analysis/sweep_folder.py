@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import nxtsim
+from nxtsim.atomic import write_atomic
 from nxtsim.errors import RunError
 
 __all__ = ["SWEEP_FILE", "sweep_identity", "claim_sweep_folder", "code_version"]
@@ -87,9 +87,7 @@ def claim_sweep_folder(outdir: Path, identity: dict[str, Any], force: bool = Fal
     if has_results and old != identity:
         for name in RESULT_FILES:
             (outdir / name).unlink(missing_ok=True)
-    tmp = outdir / (SWEEP_FILE + ".tmp")
-    tmp.write_text(json.dumps(identity, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    os.replace(tmp, record_path)
+    write_atomic(record_path, json.dumps(identity, indent=2, sort_keys=True) + "\n")
 
 
 def _refusal(outdir: Path, old: Any, new: dict[str, Any]) -> str:

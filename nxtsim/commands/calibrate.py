@@ -24,10 +24,13 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from nxtsim.analysis.calibrate import calibrate
+    from nxtsim.atomic import check_output_file, write_atomic
     from nxtsim.errors import ModelError
     from nxtsim.files import read_text_file
     from nxtsim.tasks.recorded import task_of_run
 
+    if args.out:
+        check_output_file(args.out, "--out")
     logs = []
     for d in args.runs:
         folder = Path(d)
@@ -49,6 +52,6 @@ def run(args: argparse.Namespace) -> int:
         "(negative = to the right)"
     )
     if args.out:
-        Path(args.out).write_text(text, encoding="utf-8")
+        write_atomic(args.out, text)
         print(f"written to {args.out}; use it with nxtsim run --robot {args.out}")
     return 0

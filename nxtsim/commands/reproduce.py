@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 NAME = "reproduce"
 HELP = "run the paper's experiments over many seeds and compare with its tables"
@@ -30,11 +29,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from nxtsim.analysis.reproduce import format_report, reproduce
+    from nxtsim.atomic import check_output_file, write_atomic
     from nxtsim.commands.run import robot_overrides
     from nxtsim.errors import RunError
 
     if args.seeds < 1:
         raise RunError(f"--seeds must be at least 1, got {args.seeds}")
+    check_output_file(args.out, "--out")  # before the experiments, not after
 
     robot = robot_overrides(args.robot, args.command_latency_ms)
     results = reproduce(
@@ -44,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     report = format_report(results, args.seeds, args.first_seed)
     if robot:
         report = f"Robot overrides: {robot}\n\n" + report
-    Path(args.out).write_text(report, encoding="utf-8")
+    write_atomic(args.out, report)
     print(report)
     print(f"written to {args.out}")
     return 0

@@ -5,15 +5,22 @@ frame per :meth:`Recorder.add`. GIFs are written with Pillow (installed with mat
 small: frames scaled to ``width`` px (480 by default), one shared 64-colour palette without
 dithering, so that Pillow stores only the part of each frame that changed, and fewer frames
 (about 150 for a whole run, see :meth:`Recorder.default_every`).
+
+Every file is written whole or not at all (:mod:`nxtsim.atomic`): PNG and GIF are encoded in
+memory and written at once, ffmpeg writes an MP4 to a temporary file renamed over the old one
+when it is finished; a write that fails leaves an older file of that name intact.
 """
 
 from __future__ import annotations
 
+import io
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
 import pygame
 
+from nxtsim.atomic import check_output_file, replaced, write_atomic
 from nxtsim.errors import DisplayError
 
 __all__ = ["Recorder", "DEFAULT_WIDTH", "FRAME_BUDGET"]
@@ -45,6 +52,8 @@ class Recorder:
             )
         if not self.path.parent.exists():
             raise DisplayError(f"--record {path}: the folder {self.path.parent} does not exist")
+        check_output_file(self.path, "--record", error=DisplayError)  # not a folder or device
+        self._mp4_file = ExitStack()  # holds the MP4's temporary file until close
         if width is not None and not 16 <= width <= 7680:
             raise DisplayError(f"--record-width {width}: use 16 to 7680 px")
         self.width = width or DEFAULT_WIDTH.get(self.kind, 0)
@@ -91,8 +100,9 @@ class Recorder:
         if self._mp4 is None:
             import imageio_ffmpeg
 
+            tmp = self._mp4_file.enter_context(replaced(self.path))
             self._mp4 = imageio_ffmpeg.write_frames(
-                str(self.path), size, fps=self.fps, macro_block_size=2, quality=6
+                str(tmp), size, fps=self.fps, macro_block_size=2, quality=6
             )
             self._mp4.send(None)  # start ffmpeg
         return self._mp4
@@ -112,19 +122,25 @@ class Recorder:
         if surface is not None and (self.kind == ".png" or self.frames == 0):
             self.add(surface)
         if self.kind == ".png" and self._last is not None:
-            pygame.image.save(self._last, str(self.path))
+            data = io.BytesIO()
+            pygame.image.save(self._last, data, self.path.name)
+            write_atomic(self.path, data.getvalue())
         elif self._mp4 is not None:
-            self._mp4.close()  # ffmpeg finishes the file
-            self._mp4 = None
+            with self._mp4_file:  # renamed over the old file once ffmpeg has finished it
+                mp4, self._mp4 = self._mp4, None
+                mp4.close()
         elif self._gif:
             first, *rest = self._gif
+            data = io.BytesIO()
             first.save(
-                self.path,
+                data,
+                format="GIF",
                 save_all=True,
                 append_images=rest,
                 duration=round(1000.0 / self.fps),
                 loop=0,
                 optimize=False,
             )
+            write_atomic(self.path, data.getvalue())
             self._gif = []
         return self.path

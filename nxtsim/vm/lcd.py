@@ -140,5 +140,11 @@ class LCD:
         return im.resize((WIDTH * scale, HEIGHT * scale), Image.NEAREST)
 
     def save_png(self, path: str | Path, scale: int = 4) -> None:
-        """Save the screen as a PNG (``lcd.png``)."""
-        self.image(scale).save(str(path))
+        """Save the screen as a PNG (``lcd.png``), whole or not at all."""
+        import io
+
+        from nxtsim.atomic import write_atomic
+
+        data = io.BytesIO()
+        self.image(scale).save(data, format="PNG")
+        write_atomic(path, data.getvalue())

@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from nxtsim.atomic import with_filename, write_atomic, writing
 from nxtsim.errors import ProgramError, RunError
 from nxtsim.vm.files import BrickFiles
 from nxtsim.vm.machine import INSTRUCTIONS_PER_S, VM
@@ -48,12 +49,13 @@ class _Trace:
     """trace.csv, one row per device access, with the simulated pose and the battery."""
 
     def __init__(self, path: Path | None, sim):
-        self.sim = sim
+        self.sim, self.path = sim, path
         self.rows = 0
-        self.f = open(path, "w", encoding="utf-8", newline="") if path is not None else None
-        self.w = csv.writer(self.f) if self.f is not None else None
-        if self.w is not None:
-            self.w.writerow(TRACE_COLUMNS)
+        with writing(path or "trace.csv"):
+            self.f = open(path, "w", encoding="utf-8", newline="") if path is not None else None
+            self.w = csv.writer(self.f) if self.f is not None else None
+            if self.w is not None:
+                self.w.writerow(TRACE_COLUMNS)
 
     def __call__(self, tick, kind, port, what, value) -> None:
         self.rows += 1
@@ -62,12 +64,17 @@ class _Trace:
         x, y, h = self.sim.robot_pose()
         port_name = "" if port < 0 else (f"S{port + 1}" if kind in ("touch", "ultrasonic")
                                           else "ABC"[port])  # fmt: skip
-        self.w.writerow([tick, kind, port_name, what, value, f"{x:.2f}", f"{y:.2f}", f"{h:.1f}",
-                         self.sim.brick.battery_level()])  # fmt: skip
+        try:
+            self.w.writerow([tick, kind, port_name, what, value, f"{x:.2f}", f"{y:.2f}",
+                             f"{h:.1f}", self.sim.brick.battery_level()])  # fmt: skip
+        except OSError as exc:  # a full disk: the error names trace.csv
+            raise with_filename(exc, self.path) from None
 
     def close(self) -> None:
         if self.f is not None:
-            self.f.close()
+            f, self.f, self.w = self.f, None, None
+            with writing(self.path):
+                f.close()
 
 
 def _new_run_dir(name: str) -> Path:
@@ -143,9 +150,7 @@ def run_program(
     wall = time.perf_counter() - t0
     summary = _summary(vm, prog, rxe_path, sim, reason, error, limit_ms, wall, trace.rows)
     if out_dir is not None:
-        (out_dir / "summary.json").write_text(
-            json.dumps(summary, indent=1) + "\n", encoding="utf-8"
-        )
+        write_atomic(out_dir / "summary.json", json.dumps(summary, indent=1) + "\n")
         vm.sys.lcd.save_png(out_dir / "lcd.png")
         if plots:
             from nxtsim.runner.plots import plot_trajectory
