@@ -157,11 +157,16 @@ def test_two_runs_in_one_folder_at_once_are_refused(tmp_path):
 
 def test_no_temporary_file_is_left_and_another_writers_is_not_touched(tmp_path):
     """Checkpoints and summaries are written through temporary files of unique names: a file
-    called checkpoint.json.tmp (another writer's, in the old scheme) is neither used nor removed."""
+    called checkpoint.json.tmp (another writer's, in the old scheme) is neither used nor removed.
+    It appears once the run has started: a run refuses a folder that holds files already."""
     out = tmp_path / "r"
-    out.mkdir()
-    (out / "checkpoint.json.tmp").write_text("someone else's")
-    run_task(RunOptions(steps=120, out=str(out), checkpoint_every=50), plots=False)
+
+    def another_writer(info: dict) -> None:
+        if info["step"] == 1:
+            (out / "checkpoint.json.tmp").write_text("someone else's")
+
+    run_task(RunOptions(steps=120, out=str(out), checkpoint_every=50), plots=False,
+             on_step=another_writer)  # fmt: skip
     assert (out / "checkpoint.json.tmp").read_text() == "someone else's"
     assert sorted(p.name for p in out.iterdir() if p.name.endswith(".tmp")) == [
         "checkpoint.json.tmp"
