@@ -14,6 +14,7 @@ full disk), and :func:`describe_os_error` is the one line the command line print
 from __future__ import annotations
 
 import errno
+import io
 import os
 import stat
 import tempfile
@@ -31,6 +32,7 @@ __all__ = [
     "with_filename",
     "describe_os_error",
     "short_path",
+    "save_figure",
 ]
 
 SHOWN_PATH_CHARS = 120  # characters of a path shown in a message (PATH_MAX is 4096)
@@ -157,3 +159,10 @@ def replaced(path: str | os.PathLike) -> Iterator[Path]:
         if isinstance(exc, OSError):
             raise with_filename(exc, path, always=exc.filename in (None, tmp)) from None
         raise
+
+
+def save_figure(fig, path: str | os.PathLike, **savefig: object) -> Path:
+    """Save the Matplotlib figure ``fig`` to ``path`` (its suffix is the format), atomically."""
+    data = io.BytesIO()
+    fig.savefig(data, format=Path(path).suffix.lstrip(".").lower() or "png", **savefig)
+    return write_atomic(path, data.getvalue())

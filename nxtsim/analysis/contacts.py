@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nxtsim.atomic import save_figure
 from nxtsim.learning.policy import action_label, state_label
 
 __all__ = [
@@ -280,9 +281,10 @@ def plot_contacts(study: ContactStudy, out: str | Path) -> Path:
     )
     fig.tight_layout()
     out = Path(out)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    try:
+        return save_figure(fig, out, dpi=110)
+    finally:
+        plt.close(fig)
 
 
 def format_study(study: ContactStudy) -> str:

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from nxtsim.atomic import save_figure
+
 __all__ = [
     "plot_sweep",
     "heatmaps",
@@ -79,9 +81,10 @@ def heatmaps(
     plt = _plt()
     fig = heatmap_figure(rows, field, title, subject, bar_label)
     path = outdir / fname
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    try:
+        return save_figure(fig, path, dpi=100)
+    finally:
+        plt.close(fig)
 
 
 def heatmap_figure(rows: Sequence[dict], field: str, title: str, subject: str = "",
@@ -141,9 +144,10 @@ def learning_curves(
     plt = _plt()
     fig = learning_curves_figure(curves, rows, top, subject)
     path = outdir / "learning_curves.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    try:
+        return save_figure(fig, path, dpi=100)
+    finally:
+        plt.close(fig)
 
 
 def learning_curves_figure(curves: Sequence[dict], rows: Sequence[dict], top: int = 6,

@@ -214,9 +214,9 @@ class Arena:
     def save(self, path: str | Path) -> Path:
         """Validate, then write the arena to ``path`` as TOML; returns the path."""
         self.validate()
-        path = Path(path)
-        path.write_text(self.to_toml(), encoding="utf-8")
-        return path
+        from nxtsim.atomic import write_atomic
+
+        return write_atomic(path, self.to_toml())  # an edited arena never half-written
 
     # ------------------------------------------------------------------ geometry
     @property

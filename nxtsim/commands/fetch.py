@@ -27,6 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from nxtsim.atomic import write_atomic
     from nxtsim.commands.upload import open_link
     from nxtsim.errors import RunError
     from nxtsim.link.remote_files import brick_name, list_files, read_file
@@ -49,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         client.close()
     try:
-        out.write_bytes(data)
+        write_atomic(out, data)
     except OSError as exc:
         raise RunError(f"cannot write {out}: {exc.strerror}") from None
     print(f"fetched {name} ({len(data)} bytes) from {args.brick} to {out}")

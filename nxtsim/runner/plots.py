@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nxtsim.atomic import save_figure
 from nxtsim.runner.steps_csv import read_columns
 
 __all__ = [
@@ -50,9 +51,10 @@ def plot_learning(steps_csv: str | Path, out: str | Path, summary: dict | None =
     below it the battery voltage the brick reported (a long run drains the batteries)."""
     plt = _pyplot()
     fig = learning_figure(steps_csv, summary)
-    fig.savefig(out)
-    plt.close(fig)
-    return Path(out)
+    try:
+        return save_figure(fig, out)
+    finally:
+        plt.close(fig)
 
 
 def learning_figure(steps_csv: str | Path, summary: dict | None = None):
@@ -144,9 +146,10 @@ def plot_trajectory(steps_csv: str | Path, arena, out: str | Path) -> Path:
     """
     plt = _pyplot()
     fig = trajectory_figure(steps_csv, arena)
-    fig.savefig(out)
-    plt.close(fig)
-    return Path(out)
+    try:
+        return save_figure(fig, out)
+    finally:
+        plt.close(fig)
 
 
 def trajectory_figure(steps_csv: str | Path, arena):

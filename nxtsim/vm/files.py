@@ -190,4 +190,6 @@ class BrickFiles:
         if self.folder is None:
             return
         self.folder.mkdir(parents=True, exist_ok=True)
-        (self.folder / name).write_bytes(self.files[name])
+        from nxtsim.atomic import write_atomic
+
+        write_atomic(self.folder / name, self.files[name])
