@@ -145,8 +145,8 @@ def replaced(path: str | os.PathLike) -> Iterator[Path]:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp" + target.suffix,
                                    dir=target.parent)  # fmt: skip
         os.close(fd)
-    except OSError as exc:
-        raise with_filename(exc, path) from None
+    except OSError as exc:  # it names the temporary file: name the output instead
+        raise with_filename(exc, path, always=True) from None
     try:
         os.chmod(tmp, 0o666 & ~_UMASK)  # the permissions of any file the user creates
         yield Path(tmp)
