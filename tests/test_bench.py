@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from helpers import cli
 from nxtsim.benchmarks.baseline_bench import baseline_loop, baseline_robot
 

@@ -4,7 +4,7 @@ Written every ``checkpoint_every`` steps, and at the end of the run (complete, C
 lost link), atomically (:func:`~nxtsim.runner.outfiles.write_atomic`: a temporary file of a
 unique name renamed over the old one), and when a task method fails (status ``task-error``). A
 resume reads it back through :func:`nxtsim.runner.resume.checked_checkpoint`; ``--exploit DIR``
-through :func:`exploit_learner`.
+through :func:`load_exploit_learner`, before the new run writes anything.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from pathlib import Path
 from nxtsim.errors import RunError
 from nxtsim.runner.outfiles import write_atomic
 
-__all__ = ["save_checkpoint", "CheckpointSink", "exploit_learner"]
+__all__ = ["save_checkpoint", "CheckpointSink", "load_exploit_learner"]
 
 
 def save_checkpoint(out: Path, step: int, learner, status: str = "running") -> None:
@@ -42,22 +42,28 @@ class CheckpointSink:
             save_checkpoint(self.out, step, event.learner)
 
 
-def exploit_learner(opts, task_cls, learner):
-    """The greedy learner of the run in ``opts.exploit`` (its checkpoint), checked against the
-    task's sizes; it draws from ``learner``'s random stream."""
-    from nxtsim.learning.qlearning import Greedy, Learner
+def load_exploit_learner(exploit: str, task_cls: type):
+    """The learner saved in ``exploit``'s ``checkpoint.json``, checked to fit ``task_cls``;
+    a RunError names the folder and what is wrong with it."""
+    from nxtsim.files import read_text_file
+    from nxtsim.learning.qlearning import Learner
 
-    path = Path(opts.exploit) / "checkpoint.json"
+    path = Path(exploit) / "checkpoint.json"
+    where = f"--exploit {exploit}"
     try:
-        ck = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise RunError(f"exploit {opts.exploit}: cannot read {path}: {exc}") from None
-    saved = Learner.from_state_dict(ck["learner"])
-    if (saved.n_states, saved.n_actions) != (learner.n_states, learner.n_actions):
+        text = read_text_file(path, "checkpoint of the run to exploit", RunError)
+        saved = Learner.from_state_dict(json.loads(text)["learner"])
+    except RunError as exc:
+        raise RunError(f"{where}: {exc}") from None
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise RunError(
-            f"exploit {opts.exploit}: that run learned a {saved.n_states} x "
-            f"{saved.n_actions} task, not {task_cls.NAME} ({learner.n_states} x {learner.n_actions})"
+            f"{where}: {path} does not hold a learner saved by nxtsim run "
+            f"({type(exc).__name__}: {str(exc)[:80]})"
+        ) from None
+    sizes = (task_cls.N_STATES, task_cls.N_ACTIONS)
+    if (saved.n_states, saved.n_actions) != sizes:
+        raise RunError(
+            f"{where}: that run learned a {saved.n_states} x {saved.n_actions} task, not "
+            f"{task_cls.NAME} ({sizes[0]} x {sizes[1]})"
         )
-    saved.exploration = Greedy()
-    saved.rng = learner.rng
     return saved
