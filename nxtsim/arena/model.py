@@ -64,7 +64,7 @@ from nxtsim.arena.reader import FieldReader, read_fields
 from nxtsim.arena.toml_text import arena_toml
 from nxtsim.arena.validate import is_origin_rectangle, validate_geometry
 from nxtsim.errors import ArenaError
-from nxtsim.files import looks_like_path, parse_toml, read_text_file
+from nxtsim.files import looks_like_path, parse_toml, path_exists, read_text_file, short_path
 
 __all__ = [
     "Arena",
@@ -156,12 +156,13 @@ class Arena:
                 source=f"{builtin[text_name.lower()]}.toml{BUILTIN_SOURCE_SUFFIX}",
             )
         path = Path(text_name)
-        if not path.exists():
+        if not path_exists(path, "arena file", ArenaError):
             raise ArenaError(
-                f"arena {text_name!r} not found: give a built-in name "
+                f"arena {short_path(text_name)!r} not found: give a built-in name "
                 f"({', '.join(builtin_arena_names())}) or the path of an arena .toml file"
             )
-        return cls.from_toml(read_text_file(path, "arena file", ArenaError), source=str(path))
+        text = read_text_file(path, "arena file", ArenaError)
+        return cls.from_toml(text, source=short_path(path))
 
     @classmethod
     def from_toml(cls, text: str, source: str = "<string>") -> Arena:

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from nxtsim.errors import RobotConfigError
-from nxtsim.files import read_toml_file
+from nxtsim.files import path_exists, read_toml_file, short_path
 from nxtsim.robot.ports import OUT_A, OUT_B, OUT_C, S2, S3, S4, SENSOR_PORTS
 
 __all__ = [
@@ -232,14 +232,15 @@ class RobotSpec:
         """A robot TOML file: ``key = value`` lines overriding the defaults; a name without a
         file (``legacy-sonar-back``) is one of the robot files shipped in ``robots/``."""
         path = Path(path)
-        if not path.exists() and path.suffix == "" and path.parent == Path("."):
+        name_only = path.suffix == "" and path.parent == Path(".")
+        if name_only and not path_exists(path, "robot file", RobotConfigError):
             from importlib import resources
 
             shipped = resources.files("nxtsim.robots") / f"{path.name}.toml"
             if shipped.is_file():
                 path = Path(str(shipped))
         data = read_toml_file(path, "robot file", RobotConfigError)
-        return cls.from_dict(data, source=str(path))
+        return cls.from_dict(data, source=short_path(path))
 
     def replace(self, **changes: Any) -> RobotSpec:
         """A copy with some fields changed (validated)."""

@@ -17,21 +17,12 @@ import tempfile
 from pathlib import Path
 
 from nxtsim.errors import RunError
+from nxtsim.files import short_path
 
 __all__ = ["write_atomic", "prepare_out_folder", "lock_run_folder", "write_failed", "short_path"]
 
-SHOWN_PATH_CHARS = 120  # characters of a path shown in a message (PATH_MAX is 4096)
 _UMASK = os.umask(0)  # read once (it can only be read by setting it), then put back
 os.umask(_UMASK)
-
-
-def short_path(path: str | Path) -> str:
-    """``path`` as text, shortened in the middle when it is too long to show on one line."""
-    text = str(path)
-    if len(text) <= SHOWN_PATH_CHARS:
-        return text
-    half = SHOWN_PATH_CHARS // 2
-    return f"{text[:half]}...{text[-half:]} ({len(text)} characters)"
 
 
 def write_atomic(path: Path, text: str) -> None:
