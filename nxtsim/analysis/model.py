@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from nxtsim.errors import ModelError
+from nxtsim.files import read_text_file, short_path
 from nxtsim.learning.policy import ExpectedPolicy, parse_label
 from nxtsim.runner.steps_csv import read_steps
 
@@ -220,16 +221,16 @@ class FrequentistModel:
             "seed": None,
         }
         summary = path.with_name("summary.json")
-        if summary.exists():
+        if os.path.lexists(summary):
             try:
-                info = json.loads(summary.read_text())
+                info = json.loads(read_text_file(summary, "run summary", ModelError))
                 prov["arena"] = info.get("arena")
                 prov["seed"] = info.get("seed")
                 prov["task"] = prov["task"] or info.get("task")
                 prov["state_names"] = info.get("state_names")  # labels for a user's task
                 prov["action_names"] = info.get("action_names")
-            except (OSError, ValueError, AttributeError):
-                pass
+            except (ModelError, ValueError, AttributeError):
+                pass  # the provenance only: the model is the same without it
         return cls.from_transitions(rows_s, rows_a, rows_sp, rows_r, n_states, n_actions, prov)
 
     # ------------------------------------------------------------------ files
@@ -254,36 +255,27 @@ class FrequentistModel:
     @classmethod
     def load(cls, path: str | os.PathLike) -> FrequentistModel:
         """Read a model written by :meth:`save`; a ModelError names the file and what is wrong."""
+        from nxtsim.analysis.model_file import read_model_arrays
+
         path = Path(path)
+        data = read_model_arrays(path)
         try:
-            data = np.load(path, allow_pickle=False)
-        except FileNotFoundError:
-            raise ModelError(
-                f"{path}: no such model file (make one with nxtsim collect or model)"
-            ) from None
-        except (OSError, ValueError) as exc:
-            raise ModelError(f"{path}: not a model file (.npz written by nxtsim): {exc}") from None
-        with data:
-            need = ("format_version", "counts", "reward_sum", "reward_sq_sum", "provenance")
-            missing = [k for k in need if k not in data.files]
-            if missing:
-                raise ModelError(
-                    f"{path}: not an nxtsim model, missing field(s) {', '.join(missing)}"
-                )
             version = int(data["format_version"])
-            if version != MODEL_FORMAT_VERSION:
-                raise ModelError(
-                    f"{path}: format_version {version} is not supported (this nxtsim reads "
-                    f"{MODEL_FORMAT_VERSION})"
-                )
-            try:
-                prov = json.loads(str(data["provenance"]))
-            except ValueError as exc:
-                raise ModelError(f"{path}: field 'provenance' is not JSON: {exc}") from None
-            try:
-                return cls(data["counts"], data["reward_sum"], data["reward_sq_sum"], prov)
-            except ModelError as exc:
-                raise ModelError(f"{path}: {exc}") from None
+        except (TypeError, ValueError):
+            raise ModelError(f"{short_path(path)}: field 'format_version' is not a number") from None
+        if version != MODEL_FORMAT_VERSION:
+            raise ModelError(
+                f"{short_path(path)}: format_version {version} is not supported (this nxtsim "
+                f"reads {MODEL_FORMAT_VERSION})"
+            )
+        try:
+            prov = json.loads(str(data["provenance"]))
+        except ValueError as exc:
+            raise ModelError(f"{short_path(path)}: field 'provenance' is not JSON: {exc}") from None
+        try:
+            return cls(data["counts"], data["reward_sum"], data["reward_sq_sum"], prov)
+        except ModelError as exc:
+            raise ModelError(f"{short_path(path)}: {exc}") from None
 
     def summary(self) -> dict:
         """Sizes, samples, unseen pairs (1-based) and provenance, JSON-able."""

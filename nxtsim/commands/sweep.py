@@ -69,12 +69,10 @@ def _sweep(args: argparse.Namespace) -> int:
 
     if bool(args.model) == bool(args.physics):
         raise RunError("give either a MODEL.npz or --physics CONTROLLER (not both)")
-    if args.model and not os.path.exists(args.model):
-        raise RunError(f"{args.model}: no such model file (make one with nxtsim collect or model)")
     if args.model:
         from nxtsim.analysis.model import FrequentistModel
 
-        FrequentistModel.load(args.model)  # a clear error now rather than in a worker
+        FrequentistModel.load(args.model)  # a clear error now (no such file...), not in a worker
     units = make_units(
         "physics" if args.physics else "model",
         alphas=parse_values(args.alpha, "alpha"),
