@@ -25,22 +25,32 @@ def run(args: argparse.Namespace) -> int:
 
     from nxtsim.analysis.calibrate import calibrate
     from nxtsim.errors import ModelError
-    from nxtsim.files import read_text_file
+    from nxtsim.files import read_run_folder_text, run_folder_file, short_path
     from nxtsim.tasks.recorded import task_of_run
 
     logs = []
     for d in args.runs:
         folder = Path(d)
+        shown = short_path(folder)
         try:
-            text = read_text_file(folder / "summary.json", "run summary", ModelError)
-            summary = json.loads(text)
+            text = read_run_folder_text(folder, "summary.json", "run summary", ModelError)
+            summary = json.loads(text) if text is not None else None
         except json.JSONDecodeError as exc:
             raise ModelError(
-                f"{folder}: not a run folder with a readable summary.json ({exc})"
+                f"{shown}: not a run folder with a readable summary.json ({exc})"
             ) from None
+        if summary is None:
+            raise ModelError(
+                f"{shown}: not a run folder (no summary.json): give the folder a run wrote"
+            )
         if not isinstance(summary, dict):
-            raise ModelError(f"{folder}/summary.json: expected a JSON object")
-        logs.append((folder / "steps.csv", task_of_run(summary)))  # the data only, no code
+            raise ModelError(f"{shown}/summary.json: expected a JSON object")
+        steps = run_folder_file(folder, "steps.csv", ModelError)  # a link out of it is refused
+        if steps is None:
+            raise ModelError(
+                f"{shown}: not a run folder (no steps.csv): give the folder a run wrote"
+            )
+        logs.append((steps, task_of_run(summary)))  # the data only, no code
     cal = calibrate(logs)
     text = cal.to_toml()
     print(text, end="")

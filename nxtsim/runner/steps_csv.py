@@ -10,10 +10,12 @@ New columns may be added at the end; readers find columns by name.
 from __future__ import annotations
 
 import csv
+import os
 from collections.abc import Iterator
 from pathlib import Path
 
 from nxtsim.errors import NxtsimError, RunError
+from nxtsim.files import MAX_LOG_BYTES, open_regular_file, short_path, utf8_lines
 
 __all__ = [
     "SENSOR_COLUMNS",
@@ -88,29 +90,40 @@ def read_steps(
     *,
     error: type[NxtsimError] = RunError,
     purpose: str = "a steps.csv",
+    follow_links: bool = True,
 ) -> Iterator[tuple[int, dict[str, str]]]:
     """The one reader of steps.csv: (line number, row by column name) for each step.
 
     Columns are found by name (extra ones are ignored, so new columns can be added). A file that
-    cannot be opened, or lacks one of ``need``, raises ``error`` naming the file and the columns;
-    ``purpose`` says what the caller reads it for."""
+    cannot be opened, is not a regular file (a pipe, a device), is not UTF-8 text or not CSV, or
+    lacks one of ``need``, raises ``error`` naming the file, the line and the columns; ``purpose``
+    says what the caller reads it for. With ``follow_links`` False (a run folder's own log) a
+    symbolic link is refused."""
     path = Path(steps_csv)
-    try:
-        f = open(path, encoding="utf-8", newline="")
-    except OSError as exc:
-        raise error(f"{path}: cannot read the steps file ({exc.strerror})") from None
-    with f:
-        reader = csv.DictReader(f)
-        if need and reader.fieldnames is None:
-            raise error(f"{path}: empty file, expected a header with columns {','.join(need)}")
-        missing = [c for c in need if c not in (reader.fieldnames or [])]
-        if missing:
-            raise error(
-                f"{path}: line 1: missing column(s) {', '.join(sorted(missing))}; {purpose} "
-                f"needs {', '.join(need)} (found: {', '.join(reader.fieldnames or [])})"
-            )
-        for row in reader:
-            yield reader.line_num, row
+    shown = short_path(path)
+    with open_regular_file(path, "steps file", error, MAX_LOG_BYTES, follow_links=follow_links) as f:
+        read = [0]  # lines read so far: a csv.Error is on the last of them
+
+        def lines() -> Iterator[str]:
+            for text in utf8_lines(f, path, "steps file", error):
+                read[0] += 1
+                yield text
+
+        reader = csv.DictReader(lines())
+        try:
+            fields = reader.fieldnames
+            if need and fields is None:
+                raise error(f"{shown}: empty file, expected a header with columns {','.join(need)}")
+            missing = [c for c in need if c not in (fields or [])]
+            if missing:
+                raise error(
+                    f"{shown}: line 1: missing column(s) {', '.join(sorted(missing))}; {purpose} "
+                    f"needs {', '.join(need)} (found: {', '.join(fields or [])[:200]})"
+                )
+            for row in reader:
+                yield reader.line_num, row
+        except csv.Error as exc:
+            raise error(f"{shown}: line {read[0]}: not a steps.csv row: {exc}") from None
 
 
 def read_columns(steps_csv: str | Path, *names: str) -> dict[str, list[str]]:
@@ -161,9 +174,9 @@ class StepsCsvSink:
             self.file = open(self.path, "w", encoding="utf-8", newline="")
             self.file.write(",".join(self.header) + "\n")
             return
-        with open(self.path, "r+b") as f:
-            f.truncate(self.keep_bytes)  # a torn last row (a full disk) is cut off here
-        self.file = open(self.path, "a", encoding="utf-8", newline="")
+        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | getattr(os, "O_NOFOLLOW", 0))
+        os.ftruncate(fd, self.keep_bytes)  # a torn last row (a full disk) is cut off here
+        self.file = open(fd, "a", encoding="utf-8", newline="")  # never through a link
         if self.keep_bytes == 0:
             self.file.write(",".join(self.header) + "\n")
 
