@@ -6,7 +6,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 NAME = "start"
 HELP = "start a program on the brick (STARTPROGRAM), optionally uploading it first"
@@ -22,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nxtsim.commands.upload import open_link
+    from nxtsim.commands.upload import open_link, read_program_file
     from nxtsim.errors import LinkError, RunError
     from nxtsim.link.lcp import Status, status_name
     from nxtsim.link.remote_files import (
@@ -35,6 +34,9 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.stop and not args.program:
         raise RunError("name the program to start (PROG.rxe), or give --stop")
+    program = None
+    if args.upload and not args.stop:  # the file is read before any link is opened
+        program = read_program_file(args.program)
     client = open_link(args.brick)
     try:
         if args.stop:
@@ -42,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
             return 0
         name = brick_name(args.program)
         if args.upload:
-            upload_file(client, name, Path(args.program).read_bytes())
+            upload_file(client, name, program)
         try:
             start_program(client, name)
         except LinkError as exc:

@@ -14,7 +14,18 @@ from pathlib import Path
 NAME = "upload"
 HELP = "copy a program (.rxe) or another file to the brick over LCP"
 
-__all__ = ["NAME", "HELP", "add_arguments", "run", "link_help", "add_brick_argument", "open_link"]
+__all__ = [
+    "NAME",
+    "HELP",
+    "add_arguments",
+    "run",
+    "link_help",
+    "add_brick_argument",
+    "open_link",
+    "read_program_file",
+]
+
+MAX_UPLOAD_BYTES = 1024 * 1024  # 1 MiB: more than the NXT's whole flash (256 KB)
 
 
 def link_help(spec: str) -> str:
@@ -56,6 +67,17 @@ def open_link(spec: str):  # noqa: ANN201 - an LcpClient (imported lazily)
     return client
 
 
+def read_program_file(path: str | Path) -> bytes:
+    """The bytes of the local file to upload, read through the safe reader (a missing file, a
+    pipe, a device or a file larger than any brick's flash is refused, before any link opens)."""
+    from nxtsim.errors import RunError
+    from nxtsim.files import path_exists, read_binary_file, short_path
+
+    if not path_exists(path, "file to upload", RunError):
+        raise RunError(f"{short_path(path)}: no such file to upload")
+    return read_binary_file(path, "file to upload", RunError, MAX_UPLOAD_BYTES)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE", help="the file to copy (e.g. wander1.rxe)")
     add_brick_argument(parser)
@@ -65,14 +87,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nxtsim.errors import RunError
     from nxtsim.link.remote_files import brick_name, upload_file
 
     path = Path(args.file)
-    if not path.is_file():
-        raise RunError(f"{path}: no such file to upload")
+    data = read_program_file(path)
     name = brick_name(args.name or path.name)
-    data = path.read_bytes()
     client = open_link(args.brick)
     try:
         replaced = upload_file(client, name, data)
