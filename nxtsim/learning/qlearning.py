@@ -52,6 +52,13 @@ from nxtsim.learning.fixedpoint import (
     q_update_float,
     to_fixed,
 )
+from nxtsim.learning.saved_state import (
+    checked_sizes,
+    checked_step,
+    checked_stream,
+    restored,
+    saved_table,
+)
 from nxtsim.learning.schedules import (  # re-exported: the learner's public API
     ALPHA_SCHEDULES,
     AlphaSchedule,
@@ -355,34 +362,34 @@ class Learner:
 
     @classmethod
     def from_state_dict(cls, d: dict) -> Learner:
-        """The learner a :meth:`state_dict` describes."""
-        try:
-            cfg = dict(d["config"])
-            st = d["rng"]
-            if "key" not in st:
-                raise RunError(
-                    "learner checkpoint holds a numpy generator state, written by an nxtsim "
-                    "before the counter-based streams; it cannot be resumed (start a new run)"
-                )
-            cfg["exploration"] = exploration_from_dict(cfg["exploration"])
-            cfg["alpha"] = alpha_from_dict(cfg["alpha"])
-            n_states = cfg.pop("n_states")
-            n_actions = cfg.pop("n_actions")
-            learner = cls(n_states, n_actions, rng=CounterStream.from_state(st), **cfg)
-            dtype = learner._dtype
-            learner._q = np.array(d["q"], dtype=dtype).reshape(n_states, n_actions).tolist()
-            learner._v = np.array(d["v"], dtype=dtype).reshape(n_states).tolist()
-            learner._policy = (np.array(d["policy"], dtype=np.int64).reshape(n_states) - 1).tolist()
-            learner._policy_shown = None
-            learner._counts = np.array(d["exploration_counts"], dtype=np.int64).reshape(
-                n_states, n_actions
-            ).tolist()
-            learner._freq = np.array(d["frequentist_counts"], dtype=np.int64).reshape(
-                n_states, n_actions, n_states
-            ).tolist()
-            learner.step = int(d["step"])
-            learner.overflow_events = [dict(e) for e in d.get("overflow_events", [])]
-        except (KeyError, TypeError, ValueError, AttributeError) as exc:
-            raise RunError(f"learner checkpoint is incomplete or invalid: {exc}") from exc
+        """The learner a :meth:`state_dict` describes; a RunError names the field that is
+        missing, of the wrong kind or out of range (:mod:`~nxtsim.learning.saved_state`)."""
+        if not isinstance(d, dict):
+            raise RunError(f"the learner must be a JSON object (its saved state), not {d!r:.40}")
+        cfg = restored("config", lambda: dict(d["config"]))
+        st = restored("rng", lambda: d["rng"])
+        if not isinstance(st, dict) or "key" not in st:
+            raise RunError(
+                "learner checkpoint holds a numpy generator state, written by an nxtsim "
+                "before the counter-based streams; it cannot be resumed (start a new run)"
+            )
+        n_states, n_actions = restored("config", lambda: checked_sizes(cfg, d))
+        cfg["exploration"] = restored("config", lambda: exploration_from_dict(cfg["exploration"]))
+        cfg["alpha"] = restored("config", lambda: alpha_from_dict(cfg["alpha"]))
+        rng = restored("rng", lambda: CounterStream.from_state(checked_stream(st)))
+        learner = restored("config", lambda: cls(n_states, n_actions, rng=rng, **cfg))
+        n_s, n_a, dtype = n_states, n_actions, learner._dtype
+        table = {"q": (dtype, (n_s, n_a)), "v": (dtype, (n_s,)), "policy": (np.int64, (n_s,)),
+                 "exploration_counts": (np.int64, (n_s, n_a)),
+                 "frequentist_counts": (np.int64, (n_s, n_a, n_s))}  # fmt: skip
+        saved = {k: saved_table(d, k, t, shape) for k, (t, shape) in table.items()}
+        learner._q, learner._v, learner._counts, learner._freq = (
+            saved["q"], saved["v"], saved["exploration_counts"], saved["frequentist_counts"])  # fmt: skip
+        learner._policy = [p - 1 for p in saved["policy"]]
+        learner._policy_shown = None
+        learner.step = restored("step", lambda: checked_step(d["step"]))
+        learner.overflow_events = restored(
+            "overflow_events", lambda: [dict(e) for e in d.get("overflow_events", [])]
+        )
         return learner
 

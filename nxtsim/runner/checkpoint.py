@@ -11,9 +11,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from nxtsim.errors import RunError
+from nxtsim.files import read_run_folder_text, short_path
 from nxtsim.runner.outfiles import write_atomic
 
-__all__ = ["save_checkpoint", "CheckpointSink"]
+__all__ = ["save_checkpoint", "CheckpointSink", "read_exploit_learner", "exploited_learner"]
 
 
 def save_checkpoint(out: Path, step: int, learner, status: str = "running") -> None:
@@ -24,6 +26,41 @@ def save_checkpoint(out: Path, step: int, learner, status: str = "running") -> N
         "learner": learner.state_dict() if learner is not None else None,
     }
     write_atomic(out / "checkpoint.json", json.dumps(data))
+
+
+def read_exploit_learner(run_dir: str | Path):
+    """The learner saved in ``run_dir``'s checkpoint.json (for ``--exploit``), read through the
+    safe reader (never through a link, a pipe or a device) and checked field by field; a RunError
+    names the file and the field."""
+    from nxtsim.runner.resume import learner_from_checkpoint
+
+    path = Path(run_dir) / "checkpoint.json"
+    shown = f"exploit {short_path(run_dir)}: {short_path(path)}"
+    text = read_run_folder_text(run_dir, "checkpoint.json", "checkpoint", RunError)
+    if text is None:
+        raise RunError(f"{shown}: missing: --exploit needs the folder of a learning run")
+    try:
+        ck = json.loads(text)
+    except ValueError as exc:
+        raise RunError(f"{shown}: not valid JSON ({exc})") from None
+    if not isinstance(ck, dict) or "learner" not in ck:
+        raise RunError(f"{shown}: field 'learner' is missing: not a learning run's checkpoint")
+    return learner_from_checkpoint(ck["learner"], path)
+
+
+def exploited_learner(saved, run_dir: str, task_cls, learner):
+    """``saved`` (from :func:`read_exploit_learner`) made greedy, on the run's random stream;
+    refused when it learned a task of other sizes than ``learner``'s."""
+    from nxtsim.learning.qlearning import Greedy
+
+    if (saved.n_states, saved.n_actions) != (learner.n_states, learner.n_actions):
+        raise RunError(
+            f"exploit {run_dir}: that run learned a {saved.n_states} x {saved.n_actions} task, "
+            f"not {task_cls.NAME} ({learner.n_states} x {learner.n_actions})"
+        )
+    saved.exploration = Greedy()
+    saved.rng = learner.rng
+    return saved
 
 
 class CheckpointSink:
