@@ -13,9 +13,9 @@ import numpy as np
 
 from nxtsim.arena.model import Arena
 from nxtsim.errors import NxtsimError, RunError
-from nxtsim.files import read_text_file
+from nxtsim.files import read_run_folder_text, run_folder_file, short_path
 from nxtsim.robot.spec import RobotSpec
-from nxtsim.runner.steps_csv import parse_policy, read_steps
+from nxtsim.ui.log_rows import LogSizes, read_log_rows
 
 __all__ = ["RunLog"]
 
@@ -37,22 +37,13 @@ class RunLog:
     def load(cls, run_dir: str | Path, arena: str | Path | None = None) -> RunLog:
         """Read ``run_dir``'s ``steps.csv`` (and ``run.json``/``summary.json`` when present)."""
         run_dir = Path(run_dir)
-        csv_path = run_dir / "steps.csv"
-        if not csv_path.exists():
+        csv_path = run_folder_file(run_dir, "steps.csv", RunError)
+        if csv_path is None:
             raise RunError(
-                f"{run_dir}: not a run folder (no steps.csv): give the folder a run wrote"
+                f"{short_path(run_dir)}: not a run folder (no steps.csv): give the folder a run "
+                "wrote"
             )
-        meta: dict[str, Any] = {}
-        for name in ("run.json", "summary.json"):
-            p = run_dir / name
-            if p.exists():
-                try:
-                    data = json.loads(read_text_file(p, "run file", RunError))
-                except json.JSONDecodeError as exc:
-                    raise RunError(f"{p}: cannot read: {exc}") from None
-                if not isinstance(data, dict):
-                    raise RunError(f"{p}: expected a JSON object, got {type(data).__name__}")
-                meta = {**data, **meta}
+        meta = _run_meta(run_dir)
         arena_ref = arena or meta.get("arena") or "A"
         try:
             the_arena = Arena.load(arena_ref)
@@ -65,7 +56,7 @@ class RunLog:
         from nxtsim.tasks.recorded import task_of_run
 
         controller_cls = task_of_run(meta)  # never imports the code of a run folder
-        rows = _read_rows(csv_path)
+        rows = read_log_rows(csv_path, _sizes(controller_cls))
         if not rows:
             raise RunError(f"{csv_path}: the log has no steps")
         if rows[0]["x"] is None:
@@ -91,29 +82,33 @@ class RunLog:
         return len(self.rows)
 
 
-def _num(v: str) -> float | None:
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return None
+def _run_meta(run_dir: Path) -> dict[str, Any]:
+    """run.json and summary.json of ``run_dir`` merged (run.json wins), each read through the
+    safe reader and never through a link out of the folder; missing ones are empty."""
+    meta: dict[str, Any] = {}
+    for name in ("run.json", "summary.json"):
+        text = read_run_folder_text(run_dir, name, "run file", RunError)
+        if text is None:
+            continue
+        p = short_path(run_dir / name)
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise RunError(f"{p}: cannot read: {exc}") from None
+        if not isinstance(data, dict):
+            raise RunError(f"{p}: expected a JSON object, got {type(data).__name__}")
+        meta = {**data, **meta}
+    return meta
 
 
-def _read_rows(path: Path) -> list[dict[str, Any]]:
-    rows = []
-    for _, raw in read_steps(path):
-        row: dict[str, Any] = dict(raw)
-        row["step"] = int(raw["step"])
-        row["time_ms"] = _num(raw.get("time_ms")) or 0.0
-        row["x"], row["y"], row["h"] = (_num(raw.get(k)) for k in ("x_cm", "y_cm", "heading_deg"))
-        for k in ("s", "a", "sp"):
-            v = raw.get(k)
-            row[k + "_i"] = int(v[1:]) if v else None
-        row["r"] = _num(raw.get("reward"))
-        row["alpha_v"] = _num(raw.get("alpha"))
-        pol = raw.get("policy")
-        row["policy_i"] = parse_policy(pol) if pol else None
-        rows.append(row)
-    return rows
+def _sizes(cls: Any) -> LogSizes:
+    """The task's numbers of states and actions, where the task says them (0: not known)."""
+
+    def count(number: str, names: str) -> int:
+        n = getattr(cls, number, 0) or len(getattr(cls, names, ()) or ())
+        return n if isinstance(n, int) and n > 0 else 0
+
+    return LogSizes(count("N_STATES", "STATE_NAMES"), count("N_ACTIONS", "ACTION_NAMES"))
 
 
 def _rebuild_q(log: RunLog, meta: dict) -> list[np.ndarray] | None:
