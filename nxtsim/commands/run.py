@@ -210,11 +210,11 @@ def _say_what_resume_runs(run_dir: str) -> None:
     from pathlib import Path
 
     from nxtsim.errors import RunError
-    from nxtsim.files import read_text_file
+    from nxtsim.files import read_run_folder_text
     from nxtsim.tasks.registry import builtin_tasks
 
     try:
-        meta = json.loads(read_text_file(Path(run_dir) / "run.json", "run file", RunError))
+        meta = json.loads(read_run_folder_text(run_dir, "run.json", "run file", RunError) or "")
         controller = str(meta["controller"])
     except (RunError, ValueError, KeyError, TypeError):
         return  # the resume itself says what is wrong with the folder

@@ -202,17 +202,16 @@ def make_learner(cls: type, opts: RunOptions, rng):
 def resume_options(run_dir: str | Path) -> RunOptions:
     """The options of the run in ``run_dir`` (from its ``run.json``), each checked for its kind
     and range: a RunError names the file, the field, the value and what is allowed."""
-    from nxtsim.files import read_text_file
+    from nxtsim.files import read_run_folder_text, short_path
 
     path = Path(run_dir) / "run.json"
+    text = read_run_folder_text(run_dir, "run.json", "run file", RunError)  # never via a link
+    if text is None:
+        raise RunError(
+            f"{short_path(run_dir)}: not a run folder (no run.json): give the folder a run wrote"
+        )
     try:
-        found = path.exists() or path.is_symlink()
-    except OSError as exc:
-        raise RunError(f"{str(run_dir)[:120]}: cannot read: {exc.strerror}") from None
-    if not found:
-        raise RunError(f"{run_dir}: not a run folder (no run.json): give the folder a run wrote")
-    try:
-        d = json.loads(read_text_file(path, "run file", RunError))
+        d = json.loads(text)
     except json.JSONDecodeError as exc:
         raise RunError(f"{path}: not valid JSON: {exc}") from None
     if not isinstance(d, dict):

@@ -17,15 +17,24 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from nxtsim.errors import RunError
-from nxtsim.files import read_text_file
+from nxtsim.files import (
+    MAX_LOG_BYTES,
+    read_binary_file,
+    read_run_folder_text,
+    run_folder_file,
+    short_path,
+)
 
 __all__ = [
     "LoggedSteps",
     "RunAlreadyComplete",
+    "RUN_FOLDER_FILES",
+    "check_run_folder",
     "read_logged_steps",
     "check_extent",
     "saved_status",
     "checked_checkpoint",
+    "learner_from_checkpoint",
     "learn_from_logged_steps",
 ]
 
@@ -35,6 +44,18 @@ class RunAlreadyComplete(RunError):
     extend it)."""
 
 
+#: the files of a run folder that a run reads or writes (besides its ``<task>.log``)
+RUN_FOLDER_FILES = ("run.json", "steps.csv", "checkpoint.json", "summary.json", "timing.json")
+
+
+def check_run_folder(out: Path, task_cls) -> None:
+    """Refuse a run folder one of whose files is a symbolic link (a resume would write through
+    it, over a file outside the folder), a folder, a device or a pipe."""
+    log = f"{(getattr(task_cls, 'NAME', None) or 'run').replace('-', '')}.log"
+    for name in (*RUN_FOLDER_FILES, log):
+        run_folder_file(out, name, RunError)
+
+
 @dataclass
 class LoggedSteps:
     """The rows of a run's steps.csv as written, and how many bytes of the file hold them."""
@@ -42,54 +63,90 @@ class LoggedSteps:
     rows: list[str]
     keep_bytes: int  # header + whole rows; anything after it is a torn row
     torn: bool  # the file ended in the middle of a row
+    dropped: bytes = b""  # the torn row (or part of the header) cut off when the run writes on
+
+    def warning(self, path: Path) -> str | None:
+        """The one line that tells what the resume drops (None: nothing)."""
+        if not self.dropped:
+            return None
+        what = "part of the header" if not self.keep_bytes else "a row cut short"
+        return (
+            f"{short_path(path)}: the last {len(self.dropped)} bytes are {what} "
+            f"({self.dropped[:40].decode('utf-8', 'replace')!r}): they are dropped when the run "
+            f"writes on; the {len(self.rows)} whole steps are kept"
+        )
+
+
+def _torn_tail(path: Path, tail: bytes, header: str, n_rows: int) -> None:
+    """Refuse a last, unfinished line that is not what the log was writing: the start of its
+    header (nothing logged yet) or of step ``n_rows + 1`` (never another file's text)."""
+    text = tail.decode("utf-8", "ignore")
+    want = header if n_rows < 0 else f"{n_rows + 1},"
+    if not (want.startswith(text) or text.startswith(want)):
+        line = 1 if n_rows < 0 else n_rows + 2
+        expected = "the header" if n_rows < 0 else f"step {n_rows + 1}"
+        raise RunError(
+            f"{short_path(path)}: line {line} is {text[:40]!r}, not {expected} of this run's "
+            "log: the folder holds another file; resume refused, nothing changed"
+        )
 
 
 def read_logged_steps(path: Path, header: list[str]) -> LoggedSteps:
-    """The whole rows of ``path``, checked: its header is ``header`` and its steps are 1..n."""
-    if not path.exists():
-        return LoggedSteps([], 0, False)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise RunError(f"{path}: cannot read the log: {exc.strerror}") from None
+    """The whole rows of ``path``, checked: its header is ``header`` and its steps are 1..n.
+
+    A missing log is refused (the folder lost it: there is nothing to resume); a link is refused,
+    never followed. A torn last line is kept out of the rows and reported (``dropped``)."""
+    if run_folder_file(path.parent, path.name, RunError) is None:
+        raise RunError(
+            f"{short_path(path)}: missing: the run folder has lost its log, so there is nothing "
+            "to resume; resume refused, nothing changed (start a new run in another folder)"
+        )
+    data = read_binary_file(path, "log", RunError, MAX_LOG_BYTES, follow_links=False)
     end = data.rfind(b"\n") + 1  # the bytes up to the last complete line
-    torn = end < len(data)
+    want = ",".join(header)
     try:
         lines = data[:end].decode("utf-8").split("\n")[:-1]
     except UnicodeDecodeError as exc:
-        raise RunError(f"{path}: byte {exc.start} is not text: the log is damaged") from None
+        raise RunError(
+            f"{short_path(path)}: byte {exc.start} is not text: the log is damaged"
+        ) from None
+    if end < len(data):
+        _torn_tail(path, data[end:], want, len(lines) - 1)
     if not lines:
-        return LoggedSteps([], 0, torn)
-    want = ",".join(header)
+        return LoggedSteps([], 0, end < len(data), data[end:])
     if lines[0] != want:
         raise RunError(
-            f"{path}: line 1 is not the header of this run's log (expected {want[:60]}...): "
-            "this folder holds another kind of run"
+            f"{short_path(path)}: line 1 is not the header of this run's log (expected "
+            f"{want[:60]}...): this folder holds another kind of run"
         )
-    rows = lines[1:]
-    n_fields = len(header)
+    return _whole_rows(path, lines[1:], len(header), end, data[end:])
+
+
+def _whole_rows(path: Path, rows: list[str], n_fields: int, end: int, tail: bytes) -> LoggedSteps:
+    """The rows checked: step i on row i with ``n_fields`` columns; a last row that stops short
+    is torn (kept out, reported)."""
     for i, row in enumerate(rows, 1):
         fields = row.split(",")
         if len(fields) != n_fields or fields[0] != str(i):
-            if i == len(rows) and not torn and fields[0] == str(i):
-                torn = True  # a last row that stops short: also torn
-                rows = rows[:-1]
-                end -= len(row.encode("utf-8")) + 1
-                break
+            if i == len(rows) and not tail and fields[0] == str(i):
+                cut = row.encode("utf-8") + b"\n"  # a last row that stops short: also torn
+                return LoggedSteps(rows[:-1], end - len(cut), True, cut)
             raise RunError(
-                f"{path}: line {i + 1} should be step {i} with {n_fields} columns, found "
-                f"{row[:40]!r}: the log has a gap or a damaged row; resume refused, nothing changed"
+                f"{short_path(path)}: line {i + 1} should be step {i} with {n_fields} columns, "
+                f"found {row[:40]!r}: the log has a gap or a damaged row; resume refused, "
+                "nothing changed"
             )
-    return LoggedSteps(rows, end, torn)
+    return LoggedSteps(rows, end, bool(tail), tail)
 
 
 def saved_status(out: Path) -> str | None:
     """The status the run last saved (summary.json), or None if it saved none."""
     try:
-        summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
-        return summary.get("status") if isinstance(summary, dict) else None
-    except (OSError, ValueError):
+        text = read_run_folder_text(out, "summary.json", "run summary", RunError)
+        summary = json.loads(text) if text is not None else None
+    except (RunError, ValueError):
         return None
+    return summary.get("status") if isinstance(summary, dict) else None
 
 
 def check_extent(out: Path, n_logged: int, n_steps: int, steps_given: bool) -> None:
@@ -107,12 +164,28 @@ def check_extent(out: Path, n_logged: int, n_steps: int, steps_given: bool) -> N
         )
 
 
-def _learner_from(d, path: Path, task_cls, opts):
+def learner_from_checkpoint(d, path: Path):
+    """The Learner of checkpoint ``path``'s field ``learner`` (``d``); a RunError names the file
+    and the field that is wrong."""
     from nxtsim.learning.qlearning import Learner
 
+    if not isinstance(d, dict):
+        raise RunError(
+            f"{short_path(path)}: field 'learner' must be a JSON object (the learner's saved "
+            f"state), found {json.dumps(d)[:40]}"
+        )
+    try:
+        return Learner.from_state_dict(d)
+    except RunError as exc:
+        raise RunError(f"{short_path(path)}: field 'learner': {exc}") from None
+
+
+def _learner_from(d, path: Path, task_cls, opts):
     if not isinstance(d, dict) or not d:
-        raise RunError(f"{path}: the checkpoint holds no learner ({d!r}): resume refused")
-    learner = Learner.from_state_dict(d)
+        raise RunError(
+            f"{short_path(path)}: field 'learner' holds no learner ({str(d)[:40]}): resume refused"
+        )
+    learner = learner_from_checkpoint(d, path)
     want = (task_cls.N_STATES, task_cls.N_ACTIONS)
     if (learner.n_states, learner.n_actions) != want:
         raise RunError(
@@ -134,12 +207,15 @@ def checked_checkpoint(out: Path, task_cls, opts, n_logged: int):
     """(step, learner) of a real brick's checkpoint, checked against the task and the log;
     (0, None) when there is none yet. The learner is None for a reflex task."""
     path = out / "checkpoint.json"
-    if not path.exists():
+    text = read_run_folder_text(out, "checkpoint.json", "checkpoint", RunError)
+    if text is None:
         return 0, None
     try:
-        ck = json.loads(read_text_file(path, "checkpoint", RunError))
+        ck = json.loads(text)
     except ValueError as exc:
-        raise RunError(f"{path}: the checkpoint is not valid JSON ({exc}); resume refused") from None
+        raise RunError(
+            f"{path}: the checkpoint is not valid JSON ({exc}); resume refused"
+        ) from None
     step = ck.get("step") if isinstance(ck, dict) else None
     if isinstance(step, bool) or not isinstance(step, int) or step < 0:
         raise RunError(f"{path}: 'step' must be a whole number >= 0, found {step!r}")

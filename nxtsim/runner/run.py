@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,7 +36,12 @@ from typing import Any
 from nxtsim.errors import LinkError, RunError
 from nxtsim.learning.step import call_task
 from nxtsim.robot.ports import OUT_BC
-from nxtsim.runner.checkpoint import CheckpointSink, save_checkpoint
+from nxtsim.runner.checkpoint import (
+    CheckpointSink,
+    exploited_learner,
+    read_exploit_learner,
+    save_checkpoint,
+)
 from nxtsim.runner.hooks import DebugSink, HookSink
 from nxtsim.runner.loop import RunLoop, StopOnSignal, StopRun
 from nxtsim.runner.options import RunOptions, make_learner, resume_options
@@ -43,6 +49,7 @@ from nxtsim.runner.outfiles import lock_run_folder, prepare_out_folder, write_at
 from nxtsim.runner.recording import RecordingBrick, tail_writer
 from nxtsim.runner.resume import (
     check_extent,
+    check_run_folder,
     checked_checkpoint,
     learn_from_logged_steps,
     read_logged_steps,
@@ -105,25 +112,6 @@ def _battery_every(target: RunTarget) -> int:
     return 0 if target.brick is target.sim.brick else 1
 
 
-def _exploit_learner(opts: RunOptions, task_cls, learner):
-    from nxtsim.learning.qlearning import Greedy, Learner
-
-    path = Path(opts.exploit) / "checkpoint.json"
-    try:
-        ck = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise RunError(f"exploit {opts.exploit}: cannot read {path}: {exc}") from None
-    saved = Learner.from_state_dict(ck["learner"])
-    if (saved.n_states, saved.n_actions) != (learner.n_states, learner.n_actions):
-        raise RunError(
-            f"exploit {opts.exploit}: that run learned a {saved.n_states} x "
-            f"{saved.n_actions} task, not {task_cls.NAME} ({learner.n_states} x {learner.n_actions})"
-        )
-    saved.exploration = Greedy()
-    saved.rng = learner.rng
-    return saved
-
-
 def run_task(
     opts: RunOptions | None = None,
     *,
@@ -179,6 +167,10 @@ class _Run:
                 raise
             raise RunError(f"{Path(opts.out) / 'run.json'}: {exc}") from None
         self.n_steps = opts.n_steps(self.cls)
+        # the learner to exploit, read and checked before any folder is made or changed
+        self.exploit = (
+            read_exploit_learner(opts.exploit) if opts.exploit and self.learning else None
+        )
         self.out: Path | None = None
         self.lock = None
         self.logged = None  # a resume: the steps already logged (resume.LoggedSteps)
@@ -193,11 +185,15 @@ class _Run:
         self.out = Path(self.opts.out) if self.opts.out else _new_run_dir(self.cls.NAME or "run")
         if self.resuming:
             self.lock = lock_run_folder(self.out)
+            check_run_folder(self.out, self.cls)  # no link out of it, no pipe, no device
             self.logged = read_logged_steps(self.out / "steps.csv", self.header)
             n = len(self.logged.rows)
             check_extent(self.out, n, self.n_steps, self.steps_given)
             if self.opts.brick != "sim":
                 self.checkpoint = checked_checkpoint(self.out, self.cls, self.opts, n)
+            warning = self.logged.warning(self.out / "steps.csv")
+            if warning:
+                print(f"warning: {warning}", file=sys.stderr)
             return
         prepare_out_folder(self.out)
         self.lock = lock_run_folder(self.out)
@@ -215,8 +211,8 @@ class _Run:
         if not self.learning:
             return None
         learner = make_learner(self.cls, self.opts, child_rng(self.opts.seed, "learner"))
-        if self.opts.exploit:
-            learner = _exploit_learner(self.opts, self.cls, learner)
+        if self.exploit is not None:
+            learner = exploited_learner(self.exploit, self.opts.exploit, self.cls, learner)
         return learner
 
     def _steps_sink(self, target: RunTarget, learner):
