@@ -117,7 +117,9 @@ def open_regular_file(
         fd = os.open(path, flags)
     except OSError as exc:
         if exc.errno == errno.ENXIO:  # a socket
-            raise error(f"{shown}: cannot read the {what}: it is a socket, not a regular file") from None
+            raise error(
+                f"{shown}: cannot read the {what}: it is a socket, not a regular file"
+            ) from None
         if exc.errno == errno.ELOOP and not follow_links:
             raise error(
                 f"{shown}: cannot read the {what}: it is a symbolic link; a run folder's files "

@@ -162,8 +162,7 @@ def test_paths_longer_than_the_system_allows_are_a_clean_error(
     capsys, tmp_path, made_run, command, kind
 ):
     argv = [
-        a.format(p=LONG_PATHS[kind], tmp=tmp_path, run=made_run)
-        for a in OVERLONG_COMMANDS[command]
+        a.format(p=LONG_PATHS[kind], tmp=tmp_path, run=made_run) for a in OVERLONG_COMMANDS[command]
     ]
     assert_clean_error(nxtsim(capsys, *argv))
 
@@ -244,7 +243,9 @@ def test_start_upload_refuses_a_missing_file_before_opening_the_link(capsys, tmp
     assert "tcp:" not in line  # refused before any link was opened
     os.mkfifo(tmp_path / "fifo.rxe")
     for path in (tmp_path / "fifo.rxe", Path("/dev/zero"), tmp_path):
-        result = nxtsim(capsys, "start", path, "--upload", "--brick", "tcp:127.0.0.1:9", memory=True)
+        result = nxtsim(
+            capsys, "start", path, "--upload", "--brick", "tcp:127.0.0.1:9", memory=True
+        )
         assert "tcp:" not in assert_clean_error(result, str(path), "not a regular file")
 
 

@@ -262,7 +262,9 @@ class FrequentistModel:
         try:
             version = int(data["format_version"])
         except (TypeError, ValueError):
-            raise ModelError(f"{short_path(path)}: field 'format_version' is not a number") from None
+            raise ModelError(
+                f"{short_path(path)}: field 'format_version' is not a number"
+            ) from None
         if version != MODEL_FORMAT_VERSION:
             raise ModelError(
                 f"{short_path(path)}: format_version {version} is not supported (this nxtsim "

@@ -101,7 +101,9 @@ def read_steps(
     symbolic link is refused."""
     path = Path(steps_csv)
     shown = short_path(path)
-    with open_regular_file(path, "steps file", error, MAX_LOG_BYTES, follow_links=follow_links) as f:
+    with open_regular_file(
+        path, "steps file", error, MAX_LOG_BYTES, follow_links=follow_links
+    ) as f:
         read = [0]  # lines read so far: a csv.Error is on the last of them
 
         def lines() -> Iterator[str]:
