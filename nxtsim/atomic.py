@@ -23,6 +23,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from nxtsim.errors import NxtsimError, OutputError
+from nxtsim.files import short_path
 
 __all__ = [
     "write_atomic",
@@ -35,20 +36,10 @@ __all__ = [
     "save_figure",
 ]
 
-SHOWN_PATH_CHARS = 120  # characters of a path shown in a message (PATH_MAX is 4096)
 _UMASK = os.umask(0)  # read once (it can only be read by setting it), then put back
 os.umask(_UMASK)
 #: errors that mean the data could not be stored (as opposed to a path that cannot be opened)
 WRITE_ERRNOS = {errno.ENOSPC, errno.EFBIG, errno.EIO, errno.EROFS, getattr(errno, "EDQUOT", -1)}
-
-
-def short_path(path: str | os.PathLike) -> str:
-    """``path`` as text, shortened in the middle when it is too long to show on one line."""
-    text = os.fsdecode(path)
-    if len(text) <= SHOWN_PATH_CHARS:
-        return text
-    half = SHOWN_PATH_CHARS // 2
-    return f"{text[:half]}...{text[-half:]} ({len(text)} characters)"
 
 
 def with_filename(exc: OSError, path: str | os.PathLike, always: bool = False) -> OSError:

@@ -7,6 +7,8 @@ The command line prints ``error: <message>`` for these and exits with status 2, 
 from __future__ import annotations
 
 __all__ = [
+    "value_text",
+    "exception_text",
     "NxtsimError",
     "ArenaError",
     "RobotConfigError",
@@ -83,3 +85,27 @@ class ProgramError(NxtsimError):
 
 class OutputError(NxtsimError):
     """An output file cannot be written there (a folder, a device, the wrong suffix)."""
+
+
+def value_text(v: object, limit: int = 80) -> str:
+    """``repr(v)``, at most ``limit`` characters, and never an exception of its own (a task's
+    value may have a ``__repr__`` that raises)."""
+    try:
+        text = repr(v)
+    except KeyboardInterrupt:
+        raise
+    except BaseException:  # noqa: BLE001 - a value whose repr fails
+        text = f"a {type(v).__name__} (whose repr() fails)"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def exception_text(exc: BaseException) -> str:
+    """``Type: message`` of an exception a task raised, even when its ``__str__`` raises."""
+    try:
+        message = str(exc)
+    except KeyboardInterrupt:
+        raise
+    except BaseException:  # noqa: BLE001 - an exception whose str() fails
+        message = "(its message cannot be shown: str() of it fails)"
+    message = message if len(message) <= 300 else message[:297] + "..."
+    return f"{type(exc).__name__}: {message}" if message else type(exc).__name__

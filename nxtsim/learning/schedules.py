@@ -9,6 +9,7 @@ from nxtsim.errors import RunError
 from nxtsim.learning.fixedpoint import c_div, to_fixed
 
 __all__ = [
+    "ALPHA_SCHEDULE_NAMES",
     "AlphaSchedule",
     "Constant",
     "InverseVisits",
@@ -17,6 +18,9 @@ __all__ = [
     "alpha_schedule_named",
     "alpha_from_dict",
 ]
+
+#: the alpha schedules a task or a run may name (``--alpha-schedule``)
+ALPHA_SCHEDULE_NAMES = ("constant", "inverse-visits", "decreasing")
 
 
 class AlphaSchedule:

@@ -69,7 +69,7 @@ def task_error(task, method: str, exc: BaseException) -> ControllerError:
     own code: its file, or a file of its package), the method and the error. A BaseException
     that is no Exception (``sys.exit()``, ``SystemExit``, ``GeneratorExit``) is named as such:
     a task must not end the program."""
-    from nxtsim.tasks.checks import exception_text
+    from nxtsim.errors import exception_text
 
     src = type(task).SOURCE
     package = str(Path(src).parent) + "/" if Path(src).name == "__init__.py" else None
@@ -111,7 +111,7 @@ def new_task(cls):
 
 
 def _value(value) -> str:
-    from nxtsim.tasks.checks import value_text
+    from nxtsim.errors import value_text
 
     return f"{value_text(value)} ({type(value).__name__})"
 

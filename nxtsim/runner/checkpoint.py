@@ -13,9 +13,10 @@ import json
 from pathlib import Path
 
 from nxtsim.errors import RunError
+from nxtsim.files import read_run_folder_text, short_path
 from nxtsim.runner.outfiles import write_atomic
 
-__all__ = ["save_checkpoint", "CheckpointSink", "load_exploit_learner"]
+__all__ = ["save_checkpoint", "CheckpointSink", "read_exploit_learner", "load_exploit_learner"]
 
 
 def save_checkpoint(out: Path, step: int, learner, status: str = "running") -> None:
@@ -26,6 +27,26 @@ def save_checkpoint(out: Path, step: int, learner, status: str = "running") -> N
         "learner": learner.state_dict() if learner is not None else None,
     }
     write_atomic(out / "checkpoint.json", json.dumps(data))
+
+
+def read_exploit_learner(run_dir: str | Path):
+    """The learner saved in ``run_dir``'s checkpoint.json (for ``--exploit``), read through the
+    safe reader (never through a link, a pipe or a device) and checked field by field; a RunError
+    names the file and the field."""
+    from nxtsim.runner.resume import learner_from_checkpoint
+
+    path = Path(run_dir) / "checkpoint.json"
+    shown = f"--exploit {short_path(run_dir)}: {short_path(path)}"
+    text = read_run_folder_text(run_dir, "checkpoint.json", "checkpoint", RunError)
+    if text is None:
+        raise RunError(f"{shown}: missing: --exploit needs the folder of a learning run")
+    try:
+        ck = json.loads(text)
+    except ValueError as exc:
+        raise RunError(f"{shown}: not valid JSON ({exc})") from None
+    if not isinstance(ck, dict) or "learner" not in ck:
+        raise RunError(f"{shown}: field 'learner' is missing: not a learning run's checkpoint")
+    return learner_from_checkpoint(ck["learner"], path)
 
 
 class CheckpointSink:
@@ -43,27 +64,13 @@ class CheckpointSink:
 
 
 def load_exploit_learner(exploit: str, task_cls: type):
-    """The learner saved in ``exploit``'s ``checkpoint.json``, checked to fit ``task_cls``;
-    a RunError names the folder and what is wrong with it."""
-    from nxtsim.files import read_text_file
-    from nxtsim.learning.qlearning import Learner
-
-    path = Path(exploit) / "checkpoint.json"
-    where = f"--exploit {exploit}"
-    try:
-        text = read_text_file(path, "checkpoint of the run to exploit", RunError)
-        saved = Learner.from_state_dict(json.loads(text)["learner"])
-    except RunError as exc:
-        raise RunError(f"{where}: {exc}") from None
-    except (ValueError, KeyError, TypeError, AttributeError) as exc:
-        raise RunError(
-            f"{where}: {path} does not hold a learner saved by nxtsim run "
-            f"({type(exc).__name__}: {str(exc)[:80]})"
-        ) from None
+    """The learner saved in ``exploit``'s ``checkpoint.json`` (:func:`read_exploit_learner`),
+    checked to fit ``task_cls``; a RunError names the folder and what is wrong with it."""
+    saved = read_exploit_learner(exploit)
     sizes = (task_cls.N_STATES, task_cls.N_ACTIONS)
     if (saved.n_states, saved.n_actions) != sizes:
         raise RunError(
-            f"{where}: that run learned a {saved.n_states} x {saved.n_actions} task, not "
-            f"{task_cls.NAME} ({sizes[0]} x {sizes[1]})"
+            f"--exploit {exploit}: that run learned a {saved.n_states} x {saved.n_actions} task, "
+            f"not {task_cls.NAME} ({sizes[0]} x {sizes[1]})"
         )
     return saved

@@ -15,8 +15,9 @@ import errno
 import os
 from pathlib import Path
 
-from nxtsim.atomic import short_path, write_atomic
+from nxtsim.atomic import write_atomic
 from nxtsim.errors import RunError
+from nxtsim.files import short_path
 
 __all__ = ["write_atomic", "prepare_out_folder", "lock_run_folder", "write_failed", "short_path"]
 

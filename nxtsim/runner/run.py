@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,6 +44,7 @@ from nxtsim.runner.outfiles import lock_run_folder, prepare_out_folder, write_at
 from nxtsim.runner.recording import RecordingBrick, tail_writer
 from nxtsim.runner.resume import (
     check_extent,
+    check_run_folder,
     checked_checkpoint,
     learn_from_logged_steps,
     read_logged_steps,
@@ -184,11 +186,15 @@ class _Run:
         self.out = Path(self.opts.out) if self.opts.out else _new_run_dir(self.cls.NAME or "run")
         if self.resuming:
             self.lock = lock_run_folder(self.out)
+            check_run_folder(self.out, self.cls)  # no link out of it, no pipe, no device
             self.logged = read_logged_steps(self.out / "steps.csv", self.header)
             n = len(self.logged.rows)
             check_extent(self.out, n, self.n_steps, self.steps_given)
             if self.opts.brick != "sim":
                 self.checkpoint = checked_checkpoint(self.out, self.cls, self.opts, n)
+            warning = self.logged.warning(self.out / "steps.csv")
+            if warning:
+                print(f"warning: {warning}", file=sys.stderr)
             return
         prepare_out_folder(self.out)
         self.lock = lock_run_folder(self.out)

@@ -22,7 +22,7 @@ import inspect
 import math
 from collections.abc import Callable
 
-from nxtsim.errors import ControllerError
+from nxtsim.errors import ControllerError, exception_text, value_text
 
 __all__ = [
     "MAX_STATES",
@@ -65,30 +65,6 @@ def _is_action(v: object, n_actions: int) -> bool:
         return 1 <= v.__index__() <= n_actions
     except Exception:  # noqa: BLE001 - an object whose __index__ fails is no action
         return False
-
-
-def value_text(v: object, limit: int = 80) -> str:
-    """``repr(v)``, at most ``limit`` characters, and never an exception of its own (a task's
-    value may have a ``__repr__`` that raises)."""
-    try:
-        text = repr(v)
-    except KeyboardInterrupt:
-        raise
-    except BaseException:  # noqa: BLE001 - a value whose repr fails
-        text = f"a {type(v).__name__} (whose repr() fails)"
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def exception_text(exc: BaseException) -> str:
-    """``Type: message`` of an exception a task raised, even when its ``__str__`` raises."""
-    try:
-        message = str(exc)
-    except KeyboardInterrupt:
-        raise
-    except BaseException:  # noqa: BLE001 - an exception whose str() fails
-        message = "(its message cannot be shown: str() of it fails)"
-    message = message if len(message) <= 300 else message[:297] + "..."
-    return f"{type(exc).__name__}: {message}" if message else type(exc).__name__
 
 
 _shown = value_text
@@ -160,7 +136,7 @@ def _check_init(c: _Checker) -> None:
 
 def _check_learning(c: _Checker) -> None:
     """The constants of a QLearningController: sizes, learning parameters, policies, names."""
-    from nxtsim.runner.options import ALPHA_SCHEDULE_NAMES
+    from nxtsim.learning.schedules import ALPHA_SCHEDULE_NAMES
 
     cls = c.cls
     n_s = c.int_in("N_STATES", 1, MAX_STATES, f"at most {MAX_STATES}: {_RAM_REASON}")

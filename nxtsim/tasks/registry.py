@@ -27,10 +27,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
-from nxtsim.errors import ControllerError
+from nxtsim.errors import ControllerError, exception_text
 from nxtsim.files import looks_like_path
 from nxtsim.learning.policy import ExpectedPolicy
-from nxtsim.tasks.checks import check_task_class, exception_text
+from nxtsim.tasks.checks import check_task_class
 from nxtsim.tasks.controller import Controller, QLearningController
 
 __all__ = [
