@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -35,6 +36,8 @@ __all__ = [
     "converge_fixed",
     "overflow_study",
     "precision_study",
+    "check_overflow_options",
+    "check_precision_options",
     "memory_study",
 ]
 
@@ -43,6 +46,15 @@ TABLE4_GAMMAS = (0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
 TABLE4_PAPER = {0.5: 2.0, 0.6: 2.5, 0.7: 3.33, 0.8: 5.0, 0.9: 10.0, 0.95: 20.0, 0.99: 100.0}
 NXT_RAM_BYTES = 64 * 1024  # the NXT's ARM7 has 64 KB of RAM
 LONG_BYTES = 4  # an NXC long (Table 5: "Q-matrix cell size 4 bytes")
+#: the smallest learning rate the overflow study iterates to convergence: eq. (9) takes about
+#: 3200 / alpha steps at gamma 0.99 (2 million, some 8 s, at 0.001)
+MIN_OVERFLOW_ALPHA = 0.001
+#: the smallest FP for which every Table 4 gamma (0.99 too) stays below 1 in fixed point
+MIN_OVERFLOW_FP = 100
+EXACT_BITS = 128  # the width of the study's "exact" runs of eq. (10)
+MAX_PRECISION_STEPS = 1_000_000  # steps of each learner in the precision study
+MAX_PRECISION_SEEDS = 10_000  # learners of each arithmetic in the precision study
+MAX_LOOP_STEPS = 10_000_000  # the self-loop's 30 / (alpha (1 - gamma)) steps
 
 
 def converge_float(
@@ -105,6 +117,76 @@ def _fits(gamma: float, r: float, alpha: float, fp: int, bits: int) -> bool:
     return _limit_terms(gamma, r, alpha, fp)[0] <= int_range(bits)[1]
 
 
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _whole(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def max_overflow_reward(fp: int, alpha: float, gammas: Sequence[float] = TABLE4_GAMMAS) -> float:
+    """The largest R_max whose eq. (10) intermediates, at the limit of the largest gamma, fit the
+    study's 128-bit exact run (above it the "exact" figures would themselves wrap)."""
+    lim, _ = _limit_terms(max(gammas), 1.0, alpha, fp)
+    return int_range(EXACT_BITS)[1] / max(lim, 1) / 2  # / 2: margin for the run's way up
+
+
+def check_overflow_options(fp: int, bits: int, alpha: float, r_max: float) -> None:
+    """Raise OptionError (naming ``fp``, ``bits``, ``alpha`` or ``r_max``) for values the overflow
+    study cannot honestly compute: an FP that rounds gamma 0.99 to 1 or cannot hold 1.0 in a
+    ``bits``-bit long, a rate outside [0.001, 1] or one FP rounds to 0, a reward that rounds to 0
+    or whose intermediates overflow even the study's 128-bit exact run."""
+    from nxtsim.errors import OptionError
+
+    if not (_whole(bits) and 8 <= bits <= 64):
+        raise OptionError("bits", "must be an integer from 8 to 64", bits)
+    hi = int_range(bits)[1]
+    if not (_whole(fp) and MIN_OVERFLOW_FP <= fp <= hi):
+        raise OptionError(
+            "fp", f"must be an integer from {MIN_OVERFLOW_FP} (so that gamma 0.99 stays below 1) "
+            f"to {hi} (the largest {bits}-bit long, so that 1.0 fits)", fp,
+        )  # fmt: skip
+    if not (_number(alpha) and MIN_OVERFLOW_ALPHA <= alpha <= 1.0 and to_fixed(alpha, fp) >= 1):
+        raise OptionError(
+            "alpha", f"must be in [{MIN_OVERFLOW_ALPHA:g}, 1] and at least 0.5 / FP = "
+            f"{0.5 / fp:g} (smaller rates take millions of steps to converge)", alpha,
+        )  # fmt: skip
+    r_hi = max_overflow_reward(fp, alpha)
+    if not (_number(r_max) and 0.5 / fp <= r_max <= r_hi and to_fixed(r_max, fp) >= 1):
+        raise OptionError(
+            "r_max", f"must be from 0.5 / FP = {0.5 / fp:g} (smaller rewards round to 0) to "
+            f"{r_hi:.4g} (larger ones overflow the study's {EXACT_BITS}-bit exact run) at FP {fp}",
+            r_max,
+        )  # fmt: skip
+
+
+def check_precision_options(
+    steps: int, seeds: int, alpha: float, gamma: float, epsilon: float, fp: int
+) -> None:
+    """Raise OptionError for a precision-study option out of range (sizes bounded so that the
+    study ends, the self-loop's 30 / (alpha (1 - gamma)) steps at most MAX_LOOP_STEPS)."""
+    from nxtsim.errors import OptionError
+    from nxtsim.runner.options import check_learning_parameters
+
+    if not (_whole(steps) and 1 <= steps <= MAX_PRECISION_STEPS):
+        raise OptionError("steps", f"must be an integer from 1 to {MAX_PRECISION_STEPS}", steps)
+    if not (_whole(seeds) and 1 <= seeds <= MAX_PRECISION_SEEDS):
+        raise OptionError("seeds", f"must be an integer from 1 to {MAX_PRECISION_SEEDS}", seeds)
+    if not (_whole(fp) and 1 <= fp <= int_range(LONG_BITS)[1]):
+        raise OptionError("fp", f"must be an integer from 1 to {int_range(LONG_BITS)[1]}", fp)
+    check_learning_parameters(alpha=alpha, gamma=gamma, epsilon=epsilon)
+    if not alpha > 0:
+        raise OptionError("alpha", "must be in (0, 1]", alpha)
+    if 30 / (alpha * (1 - gamma)) > MAX_LOOP_STEPS:
+        name, value = ("gamma", gamma) if 1 - gamma < 1e-3 else ("alpha", alpha)
+        raise OptionError(
+            name, f"must leave alpha * (1 - gamma) at least {30 / MAX_LOOP_STEPS:g} (the "
+            f"self-loop runs 30 / (alpha (1 - gamma)) steps, at most {MAX_LOOP_STEPS:,}; "
+            f"alpha {alpha!r}, gamma {gamma!r})", value,
+        )  # fmt: skip
+
+
 def overflow_study(
     fp: int = FP_DEFAULT,
     bits: int = LONG_BITS,
@@ -112,11 +194,13 @@ def overflow_study(
     r_max: float = 1.0,
     gammas: Sequence[float] = TABLE4_GAMMAS,
 ) -> dict:
-    """Table 4 and the overflow limits (module docstring); JSON-able."""
+    """Table 4 and the overflow limits (module docstring); JSON-able. The options are checked
+    first (:func:`check_overflow_options`)."""
+    check_overflow_options(fp, bits, alpha, r_max)
     hi = int_range(bits)[1]
     rows = []
     for g in gammas:
-        q_float, float_steps = converge_float(g, r_max, alpha)
+        q_float, float_steps = converge_float(g, r_max, alpha, tol=1e-12 * r_max)
         exact = converge_fixed(g, r_max, alpha, fp, bits=128)
         lim, lim_name = _limit_terms(g, r_max, alpha, fp)
         if exact["max_term"] >= lim:
@@ -184,12 +268,14 @@ def precision_study(
     """Fixed point against float64 on the same random streams (learner i of both runs draws the
     same uniforms). Trajectories part once a tiny Q difference changes a greedy choice, so the
     Q difference measures both rounding and that divergence. ``model`` defaults to the
-    illustrative wander-1 model. Also the downward bias of truncation on the self-loop."""
+    illustrative wander-1 model. Also the downward bias of truncation on the self-loop. The
+    options are checked first (:func:`check_precision_options`)."""
     from nxtsim.analysis.examples import illustrative_wander1_model, single_state_model
     from nxtsim.analysis.model import value_iteration
     from nxtsim.analysis.vectorised import run_vectorised
     from nxtsim.learning.qlearning import EpsilonGreedy, Greedy
 
+    check_precision_options(steps, seeds, alpha, gamma, epsilon, fp)
     model = model if model is not None else illustrative_wander1_model()
     kw = dict(n_learners=seeds, seed=seed, alpha=alpha, gamma=gamma,
               exploration=EpsilonGreedy(epsilon), fp=fp)  # fmt: skip

@@ -87,18 +87,24 @@ def _overflow_text(o: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from nxtsim.commands.run import cli_flags
+
+    with cli_flags():  # an option out of range is named by its flag (--r-max)
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from nxtsim.analysis import fixedpoint_study as fs
-    from nxtsim.errors import RunError
 
     if args.analysis == "overflow":
-        if args.fp < 1 or not 8 <= args.bits <= 64:
-            raise RunError(f"--fp must be >= 1 and --bits in 8..64, got {args.fp}, {args.bits}")
         out = fs.overflow_study(args.fp, args.bits, args.alpha, args.r_max)
         print(json.dumps(out, indent=2) if args.json else _overflow_text(out))
         return 0
     if args.analysis == "contacts":
         return _contacts(args)
     if args.analysis == "precision":
+        fs.check_precision_options(args.steps, args.seeds, args.alpha, args.gamma, args.epsilon,
+                                   args.fp)  # fmt: skip
         model = None
         if args.model:
             from nxtsim.analysis.model import FrequentistModel
