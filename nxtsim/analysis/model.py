@@ -33,7 +33,15 @@ from nxtsim.errors import ModelError
 from nxtsim.learning.policy import ExpectedPolicy, parse_label
 from nxtsim.runner.steps_csv import read_steps
 
+#: the largest tables a model holds: T, R and R^2 are S x A x S arrays of float64 (256 states,
+#: 64 actions: 100 MB); the paper's tasks have 4 to 16 states and 4 actions
+MAX_STATES = 256
+MAX_ACTIONS = 64
+
 __all__ = [
+    "MAX_STATES",
+    "MAX_ACTIONS",
+    "check_model_sizes",
     "FrequentistModel",
     "Solution",
     "value_iteration",
@@ -45,6 +53,21 @@ __all__ = [
 
 MODEL_FORMAT_VERSION = 1
 _REQUIRED_COLUMNS = ("s", "a", "sp", "reward")
+
+
+def check_model_sizes(n_states: int | None, n_actions: int | None) -> None:
+    """Raise OptionError (naming ``n_states`` or ``n_actions``) for a size that is no count from
+    1 to MAX_STATES or MAX_ACTIONS (None: not given, not checked)."""
+    from nxtsim.errors import OptionError
+
+    for name, n, most in (
+        ("n_states", n_states, MAX_STATES),
+        ("n_actions", n_actions, MAX_ACTIONS),
+    ):
+        if n is not None and not (
+            isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= most
+        ):
+            raise OptionError(name, f"must be a count from 1 to {most}", n)
 
 
 @dataclass
@@ -160,6 +183,7 @@ class FrequentistModel:
         cls, s, a, sp, r, n_states: int, n_actions: int, provenance: dict | None = None
     ) -> FrequentistModel:
         """A model from 1-based arrays of (s, a, s') and rewards, one entry per step."""
+        check_model_sizes(n_states, n_actions)
         s = np.asarray(s, dtype=np.int64) - 1
         a = np.asarray(a, dtype=np.int64) - 1
         sp = np.asarray(sp, dtype=np.int64) - 1
@@ -193,6 +217,7 @@ class FrequentistModel:
         ``n_states``/``n_actions``, or else from the largest labels seen. A ``summary.json`` beside
         the file supplies arena and seed for the provenance."""
         path = Path(path)
+        check_model_sizes(n_states, n_actions)  # before reading anything
         if task is not None:
             from nxtsim.tasks.registry import task_info
 

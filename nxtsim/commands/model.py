@@ -20,10 +20,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from nxtsim.analysis.model import FrequentistModel
+    from nxtsim.commands.run import cli_flags
 
-    model = FrequentistModel.from_steps_csv(
-        args.steps_csv, args.task, n_states=args.n_states, n_actions=args.n_actions
-    )
+    with cli_flags():  # --n-states/--n-actions out of range: named by the flag
+        model = FrequentistModel.from_steps_csv(
+            args.steps_csv, args.task, n_states=args.n_states, n_actions=args.n_actions
+        )
     path = model.save(args.out)
     info = model.summary()
     info["path"] = str(path)

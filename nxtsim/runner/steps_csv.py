@@ -10,6 +10,8 @@ New columns may be added at the end; readers find columns by name.
 from __future__ import annotations
 
 import csv
+import os
+import stat
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -82,6 +84,17 @@ def parse_policy(text: str) -> list[int]:
     return [int(t[1:]) for t in text.split()]
 
 
+def _refuse_devices(path: Path, error: type[NxtsimError]) -> None:
+    """A folder or a device (``/dev/zero`` never ends) is no steps file; a pipe may be."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return  # open() says why
+    if stat.S_ISDIR(mode) or stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        kind = "a folder" if stat.S_ISDIR(mode) else "a device"
+        raise error(f"{path}: cannot read the steps file: it is {kind}, not a regular file")
+
+
 def read_steps(
     steps_csv: str | Path,
     need: tuple[str, ...] = (),
@@ -95,6 +108,7 @@ def read_steps(
     cannot be opened, or lacks one of ``need``, raises ``error`` naming the file and the columns;
     ``purpose`` says what the caller reads it for."""
     path = Path(steps_csv)
+    _refuse_devices(path, error)
     try:
         f = open(path, encoding="utf-8", newline="")
     except OSError as exc:
