@@ -269,7 +269,9 @@ def _run(args: argparse.Namespace) -> int:
 
         return run_program_command(args)
     from nxtsim.runner.resume import RunAlreadyComplete
+    from nxtsim.vm.cli import refuse_program_flags
 
+    refuse_program_flags(args)
     refuse_flags_with_resume(args)
     debug = _debugger() if args.debug else None
     if args.resume:

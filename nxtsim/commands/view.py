@@ -91,6 +91,9 @@ def _view(args: argparse.Namespace) -> int:
 
         return view_program_command(args)
 
+    from nxtsim.vm.cli import refuse_program_flags
+
+    refuse_program_flags(args)
     if args.debug:
         raise RunError("nxtsim view has its own step-by-step: press n (or space) in the window")
     if args.record_every is not None and args.record_every < 1:

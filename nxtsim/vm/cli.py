@@ -6,21 +6,51 @@ from __future__ import annotations
 import argparse
 import sys
 
-__all__ = ["add_program_arguments", "run_program_command", "view_program_command"]
+__all__ = [
+    "add_program_arguments",
+    "program_limits",
+    "refuse_program_flags",
+    "run_program_command",
+    "view_program_command",
+]
+
+#: the options only a brick program takes (argparse dest: flag)
+PROGRAM_FLAGS = {
+    "time_limit": "--time-limit",
+    "wall_limit": "--wall-limit",
+    "max_instructions": "--max-instructions",
+    "buttons": "--buttons",
+    "instructions_per_s": "--instructions-per-s",
+}
+DEFAULT_TIME_LIMIT_S = 900.0  # nxtsim.vm.run.DEFAULT_TIME_LIMIT_S (not imported: --help stays fast)
+DEFAULT_WALL_LIMIT_S = 600.0  # nxtsim.vm.run.DEFAULT_WALL_LIMIT_S
 
 
 def add_program_arguments(p: argparse.ArgumentParser) -> None:
     """Options that apply when the argument of ``nxtsim run`` is a brick program."""
-    from nxtsim.vm.run import DEFAULT_TIME_LIMIT_S
-
     g = p.add_argument_group("brick programs (PROG.rxe or PROG.nxc)")
     g.add_argument(
         "--time-limit",
         type=float,
-        default=DEFAULT_TIME_LIMIT_S,
+        default=None,
         metavar="S",
         help=f"stop a brick program after S seconds of brick time (default {DEFAULT_TIME_LIMIT_S:g}: "
-        "a course run of 2000 steps takes about 520 s)",
+        "a course run of 2000 steps takes about 520 s; at most 86400)",
+    )
+    g.add_argument(
+        "--wall-limit",
+        type=float,
+        default=None,
+        metavar="S",
+        help=f"stop a brick program after S seconds of wall time (default {DEFAULT_WALL_LIMIT_S:g}; "
+        "at most 86400)",
+    )
+    g.add_argument(
+        "--max-instructions",
+        type=int,
+        default=None,
+        metavar="N",
+        help="stop a brick program after N instructions (default: no such bound)",
     )
     g.add_argument(
         "--buttons",
@@ -33,23 +63,59 @@ def add_program_arguments(p: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="N",
-        help="the brick's speed for the CPU-time model (default 120000)",
+        help="the brick's speed for the CPU-time model (default 120000; 1000 to 10^7)",
     )
+
+
+def refuse_program_flags(args: argparse.Namespace) -> None:
+    """A learning run takes none of the brick-program options: refuse one given (even NaN)."""
+    from nxtsim.errors import RunError
+
+    for dest, flag in PROGRAM_FLAGS.items():
+        value = getattr(args, dest, None)
+        if value is not None:
+            raise RunError(
+                f"{flag} applies to brick programs (PROG.rxe or PROG.nxc) only, got {flag} "
+                f"{value!r} for {args.controller}"
+            )
+
+
+def program_limits(args: argparse.Namespace):
+    """The run's Limits and instructions/s from the command line, checked (OptionError names
+    the parameter; ``cli_flags`` shows its flag). A program takes no --steps."""
+    from nxtsim.errors import RunError
+    from nxtsim.vm.machine import INSTRUCTIONS_PER_S
+    from nxtsim.vm.run import Limits, check_instructions_per_s
+
+    if getattr(args, "steps", None) is not None:
+        raise RunError(
+            f"--steps does not apply to a brick program (it runs until it ends or a limit stops "
+            f"it: --time-limit, --wall-limit, --max-instructions), got --steps {args.steps}"
+        )
+    limits = Limits(
+        DEFAULT_TIME_LIMIT_S if args.time_limit is None else args.time_limit,
+        DEFAULT_WALL_LIMIT_S if args.wall_limit is None else args.wall_limit,
+        args.max_instructions,
+    ).check()
+    ips = INSTRUCTIONS_PER_S if args.instructions_per_s is None else args.instructions_per_s
+    return limits, check_instructions_per_s(ips)
 
 
 def run_program_command(args: argparse.Namespace) -> int:
     """Run ``args.controller`` (a .rxe/.nxc path) and print what happened."""
-    from nxtsim.vm.machine import INSTRUCTIONS_PER_S
     from nxtsim.vm.run import run_program
 
+    limits, ips = program_limits(args)
     result = run_program(
         args.controller,
         arena=args.arena,
         seed=args.seed,
         out=args.out if args.out else "auto",
-        time_limit_s=args.time_limit,
+        time_limit_s=limits.time_limit_s,
+        wall_limit_s=limits.wall_limit_s,
+        max_instructions=limits.max_instructions,
         buttons=args.buttons,
-        instructions_per_s=args.instructions_per_s or INSTRUCTIONS_PER_S,
+        instructions_per_s=ips,
         robot=args.robot,
         plots=not args.no_plots,
     )
@@ -75,29 +141,40 @@ def run_program_command(args: argparse.Namespace) -> int:
 
 
 def view_program_command(args: argparse.Namespace) -> int:
-    """``nxtsim view PROG.rxe``: the program live, the LCD beside the arena."""
+    """``nxtsim view PROG.rxe``: the program live, the LCD beside the arena; its run folder is the
+    one ``nxtsim run`` writes (``--out DIR``, else a new folder under runs/)."""
     from nxtsim.vm.view import view_program
 
-    summary, frames = view_program(
+    limits, ips = program_limits(args)
+    result, frames = view_program(
         args.controller,
         arena=args.arena,
         seed=args.seed,
         buttons=args.buttons,
-        time_limit_s=args.time_limit,
+        time_limit_s=limits.time_limit_s,
+        wall_limit_s=limits.wall_limit_s,
+        max_instructions=limits.max_instructions,
+        instructions_per_s=ips,
         speed=args.speed,
         size=args.size,
         window=not args.no_window,
         record=args.record,
         robot=args.robot,
+        out=args.out if args.out else "auto",
     )
+    s = result.summary
     print(
-        f"{args.controller}: {summary['instructions']:,} instructions, "
-        f"{summary['brick_time_ms'] / 1000:.1f} s of brick time, {frames} frames drawn "
-        f"({summary['status']})"
+        f"{args.controller}: {s['instructions']:,} instructions, "
+        f"{s['brick_time_ms'] / 1000:.1f} s of brick time, {frames} frames drawn "
+        f"({s['status']}); {s['stopped_because']}"
     )
+    for name, size in s["files_written"].items():
+        print(f"  wrote {name} ({size} bytes)")
+    if result.out is not None:
+        print(f"files: {result.out}/ (trace.csv, summary.json, brick/, lcd.png)")
     if args.record:
         print(f"recorded: {args.record}")
-    if summary["error"]:
-        print(f"error: {summary['error']}", file=sys.stderr)
+    if s["status"] == "error":
+        print(f"error: {s['stopped_because'][len('error: ') :]}", file=sys.stderr)
         return 2
-    return 0
+    return 130 if s["status"] == "interrupted" else 0

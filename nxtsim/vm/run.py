@@ -9,23 +9,34 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from nxtsim.errors import ProgramError, RunError
+from nxtsim.errors import OptionError, ProgramError, RunError
 from nxtsim.vm.files import BrickFiles
 from nxtsim.vm.machine import INSTRUCTIONS_PER_S, VM
 from nxtsim.vm.rxe import load_rxe
 from nxtsim.vm.syscalls import ButtonScript
 
-__all__ = ["ProgramRun", "run_program", "load_program", "TRACE_COLUMNS", "is_program_path"]
+__all__ = ["ProgramRun", "ProgramSession", "Limits", "run_program", "load_program",
+           "check_instructions_per_s", "TRACE_COLUMNS", "is_program_path"]  # fmt: skip
 
 TRACE_COLUMNS = ["time_ms", "kind", "port", "what", "value", "x_cm", "y_cm", "heading_deg",
                  "battery_mv"]  # fmt: skip
 PROGRAM_SUFFIXES = (".rxe", ".nxc")
 DEFAULT_TIME_LIMIT_S = 900.0  # s of brick time: 2000 steps of 250 ms and the program's own time
-CHUNK_MS = 1000  # brick ms run between checks for Ctrl-C
+MAX_TIME_LIMIT_S = 86_400.0  # s of brick time: a day
+#: wall seconds a program may run (the course's wander programs take well under a minute for
+#: their 900 s of brick time; a program of many busy tasks could take hours)
+DEFAULT_WALL_LIMIT_S = 600.0
+MAX_WALL_LIMIT_S = 86_400.0
+MIN_INSTRUCTIONS_PER_S = 1_000  # the CPU-time model's range (the real brick: 1.2 x 10^5)
+MAX_INSTRUCTIONS_PER_S = 10_000_000
+MAX_INSTRUCTIONS = 10**12  # --max-instructions at most
+CHUNK_MS = 1000  # brick ms run between checks for Ctrl-C and the wall time, at most
+CHUNK_INSTRUCTIONS = 120_000  # instructions run between those checks, at most (~0.1 s of wall)
 
 
 def is_program_path(arg: str | None) -> bool:
@@ -92,6 +103,146 @@ def load_program(program: str | Path, out: Path | None = None):
     return load_rxe(p), p
 
 
+def _positive(value: object, most: float) -> bool:
+    return (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and 0 < value <= most
+    )
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The bounds of one program run: brick time, wall time and (optionally) instructions.
+
+    Every one is finite and positive; :meth:`check` raises OptionError naming the parameter
+    (``time_limit``, ``wall_limit``, ``max_instructions``) otherwise."""
+
+    time_limit_s: float = DEFAULT_TIME_LIMIT_S
+    wall_limit_s: float = DEFAULT_WALL_LIMIT_S
+    max_instructions: int | None = None
+
+    def check(self) -> Limits:
+        """Raise OptionError for a bound out of range; returns self."""
+        if not _positive(self.time_limit_s, MAX_TIME_LIMIT_S):
+            raise OptionError(
+                "time_limit",
+                f"must be a number of brick seconds > 0 and at most {MAX_TIME_LIMIT_S:g} (a day)",
+                self.time_limit_s,
+            )
+        if not _positive(self.wall_limit_s, MAX_WALL_LIMIT_S):
+            raise OptionError(
+                "wall_limit",
+                f"must be a number of wall seconds > 0 and at most {MAX_WALL_LIMIT_S:g} (a day)",
+                self.wall_limit_s,
+            )
+        n = self.max_instructions
+        if n is not None and not (isinstance(n, int) and 0 < n <= MAX_INSTRUCTIONS):
+            raise OptionError(
+                "max_instructions", f"must be a count from 1 to {MAX_INSTRUCTIONS:g}", n
+            )
+        return self
+
+    def as_dict(self) -> dict:
+        """The bounds as summary.json records them."""
+        return {"brick_time_s": self.time_limit_s, "wall_time_s": self.wall_limit_s,
+                "instructions": self.max_instructions}  # fmt: skip
+
+
+def check_instructions_per_s(value: object) -> float:
+    """The CPU-time model's speed, or OptionError (``instructions_per_s``) out of range."""
+    if not (_positive(value, MAX_INSTRUCTIONS_PER_S) and value >= MIN_INSTRUCTIONS_PER_S):
+        raise OptionError(
+            "instructions_per_s",
+            f"must be a number from {MIN_INSTRUCTIONS_PER_S:g} to {MAX_INSTRUCTIONS_PER_S:g} "
+            f"(the real brick runs about {INSTRUCTIONS_PER_S:g})",
+            value,
+        )
+    return float(value)
+
+
+class ProgramSession:
+    """One program on a simulated robot with its run folder (``out=None``: nothing written):
+    what ``nxtsim run`` and ``nxtsim view`` share. :meth:`advance` runs a chunk of brick time
+    within the limits; :meth:`finish` ends the program and writes the folder."""
+
+    def __init__(self, program, *, arena="A", seed=0, out="auto", buttons=None,
+                 instructions_per_s=INSTRUCTIONS_PER_S, robot=None, sim=None,
+                 limits: Limits = Limits()):  # fmt: skip
+        import nxtsim
+
+        self.limits = limits.check()
+        ips = check_instructions_per_s(instructions_per_s)
+        self.script = ButtonScript(buttons)
+        if not Path(program).is_file():
+            raise ProgramError(f"program {program} does not exist")
+        name = Path(program).stem
+        out_dir = _new_run_dir(name) if out == "auto" else (Path(out) if out is not None else None)
+        if out_dir is not None:
+            out_dir.mkdir(parents=True, exist_ok=True)
+        self.out = out_dir
+        self.prog, self.rxe_path = load_program(program, out_dir)
+        self.sim = (
+            sim if sim is not None else nxtsim.Simulation(arena=arena, seed=seed, robot=robot)
+        )
+        self.trace = _Trace(out_dir / "trace.csv" if out_dir is not None else None, self.sim)
+        self.files = BrickFiles(folder=out_dir / "brick" if out_dir is not None else None)
+        self.files.files[self.rxe_path.name] = self.rxe_path.read_bytes()  # it takes flash
+        self.files.written.clear()
+        self.vm = VM(self.prog, self.sim.brick, seed=seed, instructions_per_s=ips,
+                     logger=self.trace, files=self.files, buttons=self.script)  # fmt: skip
+        self.limit_ms = int(round(self.limits.time_limit_s * 1000))
+        self.t0 = time.perf_counter()
+
+    def bound(self) -> str | None:
+        """The limit the run has reached ("time-limit", "wall-limit", "instruction-limit")."""
+        if self.vm.tick >= self.limit_ms:
+            return "time-limit"
+        most = self.limits.max_instructions
+        if most is not None and self.vm.instructions >= most:
+            return "instruction-limit"
+        if time.perf_counter() - self.t0 >= self.limits.wall_limit_s:
+            return "wall-limit"
+        return None
+
+    def advance(self, chunk_ms: int) -> str | None:
+        """Run at most ``chunk_ms`` brick ms (fewer near a limit); why it stopped, or None."""
+        vm = self.vm
+        reason = self.bound()
+        if reason is not None:
+            return reason
+        chunk = min(chunk_ms, max(1, CHUNK_INSTRUCTIONS // vm.ipms))  # ~0.1 s of wall time
+        most = self.limits.max_instructions
+        if most is not None:
+            chunk = min(chunk, max(1, (most - vm.instructions) // vm.ipms))
+        return vm.run(min(self.limit_ms, vm.tick + chunk)) or self.bound()
+
+    def finish(
+        self, reason: str | None, error: str | None = None, plots: bool = True
+    ) -> ProgramRun:
+        """End the program (motors coast, files close) and write the run folder."""
+        try:
+            self.vm.shutdown()
+        finally:
+            self.trace.close()
+        wall = time.perf_counter() - self.t0
+        summary = _summary(self, reason, error, wall)
+        out_dir = self.out
+        if out_dir is not None:
+            (out_dir / "summary.json").write_text(
+                json.dumps(summary, indent=1) + "\n", encoding="utf-8"
+            )
+            self.vm.sys.lcd.save_png(out_dir / "lcd.png")
+            if plots:
+                from nxtsim.runner.plots import plot_trajectory
+
+                plot_trajectory(out_dir / "trace.csv", self.sim.arena, out_dir / "trajectory.png")
+        files = self.files
+        written = {n: files.files[n] for n in files.written if n in files.files}
+        return ProgramRun(summary, out_dir, self.vm, wall, written)
+
+
 def run_program(
     program: str | Path,
     arena="A",
@@ -103,81 +254,73 @@ def run_program(
     robot=None,
     plots: bool = True,
     sim=None,
+    wall_limit_s: float = DEFAULT_WALL_LIMIT_S,
+    max_instructions: int | None = None,
 ) -> ProgramRun:
-    """Run the .rxe (or .nxc, compiled with nbc) ``program`` for at most ``time_limit_s`` brick
-    seconds on a simulated robot in ``arena``; ``out=None`` writes nothing."""
-    import nxtsim
+    """Run the .rxe (or .nxc, compiled with nbc) ``program`` on a simulated robot in ``arena``
+    until it ends or a bound stops it: ``time_limit_s`` brick seconds, ``wall_limit_s`` wall
+    seconds, ``max_instructions`` instructions; ``out=None`` writes nothing. The summary's
+    ``status`` and ``stopped_because`` say which (a limit name, or the program's end)."""
+    limits = Limits(time_limit_s, wall_limit_s, max_instructions)
+    session = ProgramSession(program, arena=arena, seed=seed, out=out, buttons=buttons,
+                             instructions_per_s=instructions_per_s, robot=robot, sim=sim,
+                             limits=limits)  # fmt: skip
+    from nxtsim.runner.loop import StopOnSignal
 
-    if not time_limit_s > 0:
-        raise RunError(f"--time-limit must be > 0 seconds, got {time_limit_s!r}")
-    script = ButtonScript(buttons)
-    if not Path(program).is_file():
-        raise ProgramError(f"program {program} does not exist")
-    name = Path(program).stem
-    out_dir = _new_run_dir(name) if out == "auto" else (Path(out) if out is not None else None)
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    prog, rxe_path = load_program(program, out_dir)
-    if sim is None:
-        sim = nxtsim.Simulation(arena=arena, seed=seed, robot=robot)
-    trace = _Trace(out_dir / "trace.csv" if out_dir is not None else None, sim)
-    files = BrickFiles(folder=out_dir / "brick" if out_dir is not None else None)
-    files.files[rxe_path.name] = rxe_path.read_bytes()  # the program itself takes flash
-    files.written.clear()
-    vm = VM(prog, sim.brick, seed=seed, instructions_per_s=instructions_per_s, logger=trace,
-            files=files, buttons=script)  # fmt: skip
-    limit_ms = int(round(time_limit_s * 1000))
-    t0 = time.perf_counter()
-    error = None
+    reason, error = None, None
     try:
-        reason = None
-        while reason is None and vm.tick < limit_ms:
-            reason = vm.run(min(limit_ms, vm.tick + CHUNK_MS))
+        with StopOnSignal() as stop:
+            while reason is None:
+                reason = session.advance(CHUNK_MS)
+                if reason is None and stop.reason is not None:
+                    reason = f"interrupted-{stop.reason}"
     except ProgramError as exc:
         reason, error = "error", str(exc)
     except KeyboardInterrupt:
         reason = "interrupted"
-    finally:
-        vm.shutdown()
-        trace.close()
-    wall = time.perf_counter() - t0
-    summary = _summary(vm, prog, rxe_path, sim, reason, error, limit_ms, wall, trace.rows)
-    if out_dir is not None:
-        (out_dir / "summary.json").write_text(
-            json.dumps(summary, indent=1) + "\n", encoding="utf-8"
-        )
-        vm.sys.lcd.save_png(out_dir / "lcd.png")
-        if plots:
-            from nxtsim.runner.plots import plot_trajectory
-
-            plot_trajectory(out_dir / "trace.csv", sim.arena, out_dir / "trajectory.png")
-    written = {n: files.files[n] for n in files.written if n in files.files}
-    return ProgramRun(summary, out_dir, vm, wall, written)
+    return session.finish(reason, error, plots)
 
 
-def _summary(vm, prog, rxe_path, sim, reason, error, limit_ms, wall, trace_rows) -> dict:
-    why = {
-        None: f"time limit: stopped after {limit_ms / 1000:g} s of brick time (--time-limit)",
-        "finished": "finished: every task ended",
-        "stopped": "stopped: the program called Stop",
-        "aborted": "aborted: the exit button was pressed (--buttons)",
-        "interrupted": "interrupted (Ctrl-C)",
+def _why(session: ProgramSession, reason: str | None, error: str | None, wall: float) -> str:
+    """The ``stopped_because`` text: which bound stopped the program, or how it ended."""
+    vm, lim = session.vm, session.limits
+    at = f"at {vm.tick / 1000:g} s of brick time"
+    if reason and reason.startswith("interrupted-"):
+        return f"interrupted ({reason[len('interrupted-') :]}) {at}"
+    return {
+        "time-limit": f"brick time limit: stopped after {lim.time_limit_s:g} s of brick time "
+        "(--time-limit)",
+        "wall-limit": f"wall-time limit: stopped after {wall:.1f} s of wall time "
+        f"(--wall-limit {lim.wall_limit_s:g}) {at}",
+        "instruction-limit": f"instruction limit: stopped after {vm.instructions:,} "
+        f"instructions (--max-instructions {lim.max_instructions}) {at}",
+        "finished": "program end: every task ended",
+        "stopped": "program end: the program called Stop",
+        "aborted": "program end: the exit button was pressed (--buttons)",
+        "closed": f"closed: the window was closed {at}",
+        "interrupted": f"interrupted (Ctrl-C) {at}",
         "error": f"error: {error}",
-    }[reason]
+    }[reason or "time-limit"]
+
+
+def _summary(session: ProgramSession, reason: str | None, error: str | None, wall: float) -> dict:
+    vm, sim = session.vm, session.sim
     files = vm.sys.files
     x, y, h = sim.robot_pose()
+    status = reason or "time-limit"
     return {
-        "program": rxe_path.name,
+        "program": session.rxe_path.name,
         "arena": sim.arena.name,
         "seed": vm.seed,
-        "status": reason or "time-limit",
-        "stopped_because": why,
+        "status": "interrupted" if status.startswith("interrupted") else status,
+        "stopped_because": _why(session, reason, error, wall),
+        "limits": session.limits.as_dict(),
         "instructions": vm.instructions,
         "brick_time_ms": vm.tick,
         "instructions_per_s_model": vm.ipms * 1000,
         "wall_s": round(wall, 3),
         "motor_commands": vm.io.motor_commands,
-        "trace_rows": trace_rows,
+        "trace_rows": session.trace.rows,
         "files_written": {n: files.written[n] for n in sorted(files.written)},
         "free_flash_bytes": files.free_bytes(),
         "tones": vm.sys.tones,

@@ -38,10 +38,17 @@ def view_program(
     window: bool = True,
     record: str | None = None,
     robot=None,
+    out: str | Path | None = None,
+    wall_limit_s: float | None = None,
+    max_instructions: int | None = None,
+    instructions_per_s: float | None = None,
 ):
-    """Run ``program`` live; returns (summary-like dict, frames drawn).
+    """Run ``program`` live; returns (the run's :class:`~nxtsim.vm.run.ProgramRun`, frames drawn).
 
-    One loop does a frame: keys to buttons, a chunk of brick time, the arena, the LCD, the text.
+    The run is the one ``nxtsim run`` makes (``out``: its folder, with the program's own files
+    in ``brick/``; None writes nothing), within the same limits. One loop does a frame: keys to
+    buttons, a chunk of brick time, the arena, the LCD, the text. SIGTERM and Ctrl-C end the
+    program and keep the folder, as closing the window does.
     """
     import os
 
@@ -49,75 +56,99 @@ def view_program(
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     import pygame
 
-    import nxtsim
-    from nxtsim.ui.drawing import COLORS, RobotState, Transform, draw_arena, draw_robot, draw_trail
-    from nxtsim.vm.machine import VM
-    from nxtsim.vm.run import load_program
-    from nxtsim.vm.syscalls import ButtonScript
+    from nxtsim.runner.loop import StopOnSignal
+    from nxtsim.vm.machine import INSTRUCTIONS_PER_S
+    from nxtsim.vm.run import DEFAULT_WALL_LIMIT_S, Limits, ProgramSession
 
-    prog, _path = load_program(program)
-    sim = nxtsim.Simulation(arena=arena, seed=seed, robot=robot)
-    script = ButtonScript(buttons)
-    vm = VM(prog, sim.brick, seed=seed, buttons=script)
+    limits = Limits(time_limit_s, DEFAULT_WALL_LIMIT_S if wall_limit_s is None else wall_limit_s,
+                    max_instructions)  # fmt: skip
+    session = ProgramSession(program, arena=arena, seed=seed, out=out, buttons=buttons,
+                             instructions_per_s=instructions_per_s or INSTRUCTIONS_PER_S,
+                             robot=robot, limits=limits)  # fmt: skip
     pygame.display.init()
     pygame.font.init()
     try:
         screen = pygame.display.set_mode(size) if window else pygame.Surface(size)
     except pygame.error as exc:
+        session.finish("closed", plots=False)
         raise DisplayError(
             f"no display for the window ({exc}): use --no-window --record FILE.png to run headless"
         ) from None
-    lcd_w, lcd_h = 100 * LCD_SCALE, 64 * LCD_SCALE
-    arena_rect = pygame.Rect(0, 0, size[0] - lcd_w - 40, size[1])
-    tf = Transform(sim.arena.bounds, arena_rect)
-    font = pygame.font.Font(None, 24)
-    keys = _keymap(pygame)
-    trail: list[tuple[float, float]] = []
+    frame = _Frame(pygame, screen, session, Path(program).name, size)
     frames, reason, error = 0, None, None
-    limit = int(time_limit_s * 1000)
-    while reason is None and vm.tick < limit:
-        t0 = time.perf_counter()
-        for ev in pygame.event.get() if window else []:
-            if ev.type == pygame.QUIT or (
-                ev.type == pygame.KEYDOWN and ev.key in (pygame.K_ESCAPE, pygame.K_q)
-            ):
-                reason = "closed"
-            elif ev.type == pygame.KEYDOWN and ev.key in keys:
-                script.press(keys[ev.key], vm.tick)
-            elif ev.type == pygame.KEYDOWN and ev.unicode in "+-":
-                speed = speed * SPEED_STEP if ev.unicode == "+" else speed / SPEED_STEP
-        if reason is not None:
-            break
-        chunk = MAX_CHUNK_MS if math.isinf(speed) else max(1, int(FRAME_MS * speed))
-        try:
-            reason = vm.run(min(limit, vm.tick + chunk))
-        except ProgramError as exc:
-            reason, error = "error", str(exc)
-        trail.append(sim.robot_pose()[:2])
-        del trail[:-TRAIL_POINTS]
-        screen.fill(COLORS["outside"])
-        draw_arena(screen, sim.arena, tf)
-        draw_trail(screen, tf, trail)
-        draw_robot(
-            screen, tf, sim.spec, RobotState.from_sim(sim), sim.world.bumper_points, arena=sim.arena
-        )
-        lcd = pygame.image.fromstring(vm.sys.lcd.image(LCD_SCALE).tobytes(), (lcd_w, lcd_h), "RGB")
-        lcd_pos = (size[0] - lcd_w - 20, 40)
-        screen.blit(lcd, lcd_pos)
-        lines = [f"{Path(program).name}   brick time {vm.tick / 1000:7.1f} s",
-                 f"{vm.instructions:,} instructions   speed x{speed:g}",
-                 "arrows, Enter: NXT buttons   Backspace: exit",
-                 error or (reason or "running")]  # fmt: skip
-        for k, text in enumerate(lines):
-            img = font.render(text, True, COLORS["text"])
-            screen.blit(img, (lcd_pos[0], lcd_pos[1] + lcd_h + 20 + 26 * k))
-        frames += 1
-        if window:
-            pygame.display.flip()
-            time.sleep(max(0.0, FRAME_MS / 1000 - (time.perf_counter() - t0)))
-    vm.shutdown()
+    try:
+        with StopOnSignal() as stop:
+            while reason is None:
+                t0 = time.perf_counter()
+                reason, speed = _keys(pygame, window, session, speed)
+                if reason is None and stop.reason is not None:
+                    reason = f"interrupted-{stop.reason}"
+                if reason is not None:
+                    break
+                chunk = MAX_CHUNK_MS if math.isinf(speed) else max(1, int(FRAME_MS * speed))
+                try:
+                    reason = session.advance(chunk)
+                except ProgramError as exc:
+                    reason, error = "error", str(exc)
+                frame.draw(speed, error or (reason or "running"))
+                frames += 1
+                if window:
+                    pygame.display.flip()
+                    time.sleep(max(0.0, FRAME_MS / 1000 - (time.perf_counter() - t0)))
+    except KeyboardInterrupt:
+        reason = "interrupted"
+    result = session.finish(reason, error, plots=False)
     if record:
         pygame.image.save(screen, record)
     pygame.quit()
-    return {"status": reason or "time-limit", "error": error, "brick_time_ms": vm.tick,
-            "instructions": vm.instructions}, frames  # fmt: skip
+    return result, frames
+
+
+def _keys(pygame, window: bool, session, speed: float) -> tuple[str | None, float]:
+    """The window's events: ("closed" or None, the speed after + and -); buttons to the script."""
+    keys = _keymap(pygame)
+    for ev in pygame.event.get() if window else []:
+        if ev.type == pygame.QUIT or (
+            ev.type == pygame.KEYDOWN and ev.key in (pygame.K_ESCAPE, pygame.K_q)
+        ):
+            return "closed", speed
+        if ev.type == pygame.KEYDOWN and ev.key in keys:
+            session.script.press(keys[ev.key], session.vm.tick)
+        elif ev.type == pygame.KEYDOWN and ev.unicode in "+-":
+            speed = speed * SPEED_STEP if ev.unicode == "+" else speed / SPEED_STEP
+    return None, speed
+
+
+class _Frame:
+    """Draws one frame: the arena with the robot and its trail, the LCD, the status lines."""
+
+    def __init__(self, pygame, screen, session, name: str, size: tuple[int, int]):
+        from nxtsim.ui.drawing import Transform
+
+        self.pygame, self.screen, self.session, self.name = pygame, screen, session, name
+        self.lcd_w, self.lcd_h = 100 * LCD_SCALE, 64 * LCD_SCALE
+        arena_rect = pygame.Rect(0, 0, size[0] - self.lcd_w - 40, size[1])
+        self.tf = Transform(session.sim.arena.bounds, arena_rect)
+        self.font = pygame.font.Font(None, 24)
+        self.lcd_pos = (size[0] - self.lcd_w - 20, 40)
+        self.trail: list[tuple[float, float]] = []
+
+    def draw(self, speed: float, status: str) -> None:
+        from nxtsim.ui.drawing import COLORS, RobotState, draw_arena, draw_robot, draw_trail
+
+        pygame, screen, sim, vm = self.pygame, self.screen, self.session.sim, self.session.vm
+        self.trail.append(sim.robot_pose()[:2])
+        del self.trail[:-TRAIL_POINTS]
+        screen.fill(COLORS["outside"])
+        draw_arena(screen, sim.arena, self.tf)
+        draw_trail(screen, self.tf, self.trail)
+        draw_robot(screen, self.tf, sim.spec, RobotState.from_sim(sim), sim.world.bumper_points,
+                   arena=sim.arena)  # fmt: skip
+        image = vm.sys.lcd.image(LCD_SCALE).tobytes()
+        screen.blit(pygame.image.fromstring(image, (self.lcd_w, self.lcd_h), "RGB"), self.lcd_pos)
+        lines = [f"{self.name}   brick time {vm.tick / 1000:7.1f} s",
+                 f"{vm.instructions:,} instructions   speed x{speed:g}",
+                 "arrows, Enter: NXT buttons   Backspace: exit", status]  # fmt: skip
+        x, y = self.lcd_pos[0], self.lcd_pos[1] + self.lcd_h + 20
+        for k, text in enumerate(lines):
+            screen.blit(self.font.render(text, True, COLORS["text"]), (x, y + 26 * k))
