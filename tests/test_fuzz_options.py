@@ -162,11 +162,16 @@ def _model_file(tmp_path: Path) -> Path:
 @pytest.mark.parametrize(
     "args,words",
     [
-        (["collect", "bumper_demo", "--steps", "5", "--out", "{tmp}/m.npz"], ["bumper_demo",
-                                                                              "learning task"]),
+        (
+            ["collect", "bumper_demo", "--steps", "5", "--out", "{tmp}/m.npz"],
+            ["bumper_demo", "learning task"],
+        ),
         (["run", "--time-limit", "nan", "--steps", "3", "--out", "{tmp}/w"], ["--time-limit"]),
         (["run", "--wall-limit", "5", "--steps", "3", "--out", "{tmp}/w"], ["--wall-limit"]),
-        (["sweep", "{model}", "--record-every", "-2147483648"], ["--record-every", "got"]),
+        (
+            ["sweep", "{model}", "--record-every", "-2147483648", "--out", "{tmp}/s"],
+            ["--record-every", "got"],
+        ),
         (["solve", "{model}", "--tie-tol", "inf"], ["--tie-tol", "got"]),
         (["solve", "{model}", "--tie-tol", "-1"], ["--tie-tol", "got"]),
         (["solve", "{model}", "--tie-tol", "nan"], ["--tie-tol", "got"]),
@@ -213,11 +218,15 @@ def test_a_file_saved_with_a_byte_order_mark_is_read(tmp_path, kind):
 @pytest.mark.parametrize(
     "extra,field",
     [
-        ("[[floor]]\npolyline = [[10.0, 10.0], [100.0, 10.0]]\nwidth_cm = 2.0\nreflectance = 0.1",
-         "floor[0]"),
+        (
+            "[[floor]]\npolyline = [[10.0, 10.0], [100.0, 10.0]]\nwidth_cm = 2.0\nreflectance = 0.1",
+            "floor[0]",
+        ),
         ("[[floor]]\npolyline = [[-5.0, 10.0], [-5.0, 60.0]]\nreflectance = 0.1", "floor[0]"),
-        ("[[floor]]\npolygon = [[60.0, 60.0], [80.0, 60.0], [80.0, 65.0]]\nreflectance = 0.1",
-         "floor[0]"),
+        (
+            "[[floor]]\npolygon = [[60.0, 60.0], [80.0, 60.0], [80.0, 65.0]]\nreflectance = 0.1",
+            "floor[0]",
+        ),
         # in the gap between the robot's body and its bumper: inside the robot at the start
         ('[[obstacles]]\ntype = "box"\ncenter = [35.0, 40.12]\nsize = [6.0, 0.2]', "start"),
         ('[[obstacles]]\ntype = "box"\ncenter = [35.0, 40.12]\nsize = [0.2, 0.2]', "start"),

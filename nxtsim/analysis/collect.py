@@ -15,6 +15,7 @@ import tempfile
 from pathlib import Path
 
 from nxtsim.analysis.model import FrequentistModel
+from nxtsim.errors import ControllerError
 from nxtsim.tasks.registry import PAPER_TASKS, find_task, task_info
 
 __all__ = ["collect_model"]
@@ -46,7 +47,16 @@ def collect_model(
     """Run ``controller`` with uniformly random actions and return its model (saved to ``out``
     when given). Provenance: task, controller, arena, steps, seed, counts, source."""
     from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.tasks.controller import QLearningController
+    from nxtsim.tasks.registry import load_task
 
+    cls = load_task(controller)
+    if not issubclass(cls, QLearningController):
+        raise ControllerError(
+            f"{controller}: {cls.__name__} is a reflex controller; nxtsim collect needs a "
+            "learning task (a Q-learning controller such as wander-1 or random_walk) whose "
+            "states and actions the model counts"
+        )
     run_dir = Path(keep_run) if keep_run else Path(tempfile.mkdtemp(prefix="nxtsim-collect-"))
     try:
         opts = RunOptions(controller=controller, arena=arena, steps=steps, seed=seed,

@@ -384,6 +384,8 @@ def value_iteration(
         delta = float(np.abs(newV - V).max())
         V = newV
     tie = default_tie_tol(model, gamma) if tie_tol is None else float(tie_tol)
+    if not (np.isfinite(tie) and tie >= 0):
+        raise ModelError(f"tie_tol must be a finite number >= 0, got {tie_tol!r}")
     slack = 2.0 * tol / (1.0 - gamma)  # bound on the remaining convergence error of Q
     sets = tuple(
         frozenset(int(a) + 1 for a in np.nonzero(Q[s] >= V[s] - tie - slack)[0])

@@ -141,6 +141,9 @@ def make_units(
         raise OptionError("seeds", "must be >= 1", seeds)
     if steps < 1:
         raise OptionError("steps", "must be >= 1", steps)
+    if not (isinstance(record_every, int) and record_every >= 0):
+        raise OptionError("record_every", "must be an integer >= 0 (0: no learning curve)",
+                          record_every)  # fmt: skip
     check_learning_parameters(
         arithmetic=arithmetic, algorithm=algorithm, alpha_schedule=alpha_schedule
     )

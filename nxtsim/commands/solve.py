@@ -38,6 +38,10 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0.0 <= args.gamma < 1.0:
         raise ModelError(f"--gamma must be in [0, 1), got {args.gamma}")
+    if args.tie_tol is not None and not (np.isfinite(args.tie_tol) and args.tie_tol >= 0):
+        raise ModelError(
+            f"--tie-tol must be a finite number >= 0 (0: exact ties only), got {args.tie_tol!r}"
+        )
     model = FrequentistModel.load(args.model)
     sol = value_iteration(model, args.gamma, tie_tol=args.tie_tol)
     task = args.task or model.provenance.get("task")
