@@ -86,10 +86,16 @@ def placement_problem(arena: Arena, footprint: Sequence[Sequence[Point]], pose: 
             return f"it would overlap the enclosure wall (keep its outline {margin:g} cm from it)"
     solids = [("obstacles", i, o.polygon()) for i, o in enumerate(arena.obstacles)]
     solids += [("walls", i, w.polygon()) for i, w in enumerate(arena.walls)]
+    hull = convex_hull([p for poly in placed for p in poly])
     for kind, i, solid in solids:
         for poly in placed:
             if polygons_overlap(poly, solid) or outline_distance(poly, solid) < margin:
                 return f"it would overlap {kind}[{i}] (keep its outline {margin:g} cm from it)"
+        if len(hull) >= 3 and polygons_overlap(hull, solid):  # between its parts (body, bumper)
+            return (
+                f"{kind}[{i}] would lie inside the robot, between its body and its bumper "
+                "(the robot's outline around all its parts must stay clear of every solid)"
+            )
     return None
 
 
@@ -124,6 +130,7 @@ def validate_geometry(arena: Arena, fail: Fail) -> None:
         raise fail("floor_reflectance", f"must be in 0..1, got {arena.floor_reflectance!r}")
     for i, m in enumerate(arena.floor):
         m.check(f"floor[{i}]", fail)
+        _check_marking_inside(m, f"floor[{i}]", enc, fail)
     for i, o in enumerate(arena.obstacles):
         out = outline_inside(o.polygon(), enc)
         if out is not None:
@@ -133,6 +140,50 @@ def validate_geometry(arena: Arena, fail: Fail) -> None:
                 f"({out[0]:.1f}, {out[1]:.1f}) cm is outside",
             )
     _check_start(arena, fail)
+
+
+def _check_marking_inside(marking, field: str, enclosure: Sequence[Point], fail: Fail) -> None:
+    """A floor marking lies on the floor: a tape's centre line and a patch's outline wholly
+    inside the enclosure (the robot could never reach one outside)."""
+    pts = marking.points
+    if marking.is_line:
+        for k in range(len(pts) - 1):
+            if not segment_inside(pts[k], pts[k + 1], enclosure):
+                raise fail(
+                    f"{field}.polyline",
+                    f"the tape leaves the enclosure between points {k} {tuple(pts[k])} and "
+                    f"{k + 1} {tuple(pts[k + 1])}: a floor marking must lie inside it",
+                )
+        return
+    out = outline_inside(pts, enclosure)
+    if out is not None:
+        raise fail(
+            f"{field}.polygon",
+            f"the marking lies (partly) outside the enclosure: its outline at "
+            f"({out[0]:.1f}, {out[1]:.1f}) cm is outside; a floor marking must lie inside it",
+        )
+
+
+def convex_hull(points: Sequence[Point]) -> list[Point]:
+    """The convex hull of ``points``, counter-clockwise (Andrew's monotone chain)."""
+    pts = sorted(set(points))
+    if len(pts) < 3:
+        return list(pts)
+
+    def cross(o: Point, a: Point, b: Point) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list[Point] = []
+    upper: list[Point] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return lower[:-1] + upper[:-1]
 
 
 def _check_sizes(arena: Arena, fail: Fail) -> None:
