@@ -44,12 +44,53 @@ def _command_modules() -> list:
     return [importlib.import_module(f"{commands.__name__}.{n}") for n in names]
 
 
+def version_text() -> str:
+    """Two lines: nxtsim's version; python's, pymunk's, Chipmunk's, numpy's (and numba's).
+
+    Imported only when asked for (``nxtsim --help`` stays fast); numba is not imported at all,
+    its installed version is read from its metadata."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    import numpy
+    import pymunk
+
+    try:
+        own = version("nxtsim")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        own = "(not installed)"
+    parts = [f"python {sys.version.split()[0]}", f"pymunk {pymunk.version}",
+             f"Chipmunk {pymunk.chipmunk_version}", f"numpy {numpy.__version__}"]  # fmt: skip
+    try:
+        parts.append(f"numba {version('numba')}")
+    except PackageNotFoundError:
+        pass
+    return f"nxtsim {own}\n" + ", ".join(parts)
+
+
+class _VersionAction(argparse.Action):
+    """``nxtsim --version``: print :func:`version_text` and exit."""
+
+    def __init__(
+        self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None
+    ):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(version_text())
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command registered."""
     parser = argparse.ArgumentParser(
         prog="nxtsim",
         description="Q-learning on LEGO Mindstorms NXT robots: simulate, learn, study, view, "
         "and drive the real brick.",
+    )
+    parser.add_argument(
+        "--version",
+        action=_VersionAction,
+        help="print nxtsim's version and those of python, pymunk, Chipmunk, numpy and numba",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in _command_modules():
