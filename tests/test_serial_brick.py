@@ -280,7 +280,11 @@ def test_link_loss_mid_run_checkpoints_and_resume_continues(served, tmp_path) ->
     )
     first = run_task(opts, plots=False)
     assert first.status == "link-lost"
-    assert f"socket://{host}:{port}" in first.message and "--resume" in first.message
+    assert (
+        f"tcp:{host}:{port}" in first.message
+        and "socket://" not in first.message
+        and "--resume" in first.message
+    )
     ck = json.loads((out / "checkpoint.json").read_text())
     rows = (out / "steps.csv").read_text().splitlines()[1:]
     assert 50 < ck["step"] < 240 and ck["step"] == first.summary["steps"] == len(rows)

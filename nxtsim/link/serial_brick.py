@@ -42,7 +42,7 @@ from nxtsim.link.client import DEFAULT_TIMEOUT_S, FLUSH_QUIET_S, LcpClient
 from nxtsim.link.readings import READ_REQUEST, READ_VALUE, motor_command
 from nxtsim.link.sonar import Sonar
 from nxtsim.link.stats import LinkStats
-from nxtsim.link.transport import open_transport, parse_brick_spec
+from nxtsim.link.transport import link_name, open_transport, parse_brick_spec
 from nxtsim.robot.ports import OUT_B, OUT_C, S2, S3, S4, expand_output, output_name, sensor_name
 from nxtsim.sim.devices.light import LightSensor
 
@@ -160,7 +160,9 @@ class SerialBrick:
         try:
             battery, keep = self._client.transact([lcp.GetBatteryLevel(), lcp.KeepAlive()])
         except LinkError as exc:
-            raise LinkError(f"no answer from a brick on {self.port_url} ({exc})") from None
+            raise LinkError(
+                f"no answer from a brick on {link_name(self.port_url)} ({exc})"
+            ) from None
         self._note_battery(battery.millivolts)
         self.sleep_limit_ms = keep.sleep_limit
         self._last_keepalive_ms = self._brick_ms()
@@ -394,7 +396,7 @@ class SerialBrick:
         time a step may last (``ms / time_scale``).
         """
         return {
-            "link": self.port_url,
+            "link": link_name(self.port_url),
             "time_scale": self.time_scale,
             "prefetch": self.prefetch,
             **self._stats.summary(),

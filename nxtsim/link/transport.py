@@ -25,6 +25,7 @@ __all__ = [
     "SerialTransport",
     "TcpTransport",
     "parse_brick_spec",
+    "link_name",
     "open_transport",
     "BRICK_SPEC_FORMS",
 ]
@@ -157,7 +158,7 @@ class TcpTransport(Transport):
     """A TCP connection to a brick server (``nxtsim serve --tcp PORT``)."""
 
     def __init__(self, host: str, port: int, *, timeout: float = 2.0) -> None:
-        self.name = f"socket://{host}:{port}"
+        self.name = f"tcp:{host}:{port}"  # as the user types it (--brick tcp:HOST:PORT)
         try:
             self._sock = socket.create_connection((host, port), timeout=timeout)
             # no Nagle delay on the small telegrams (40 ms stalls against delayed ACKs otherwise)
@@ -203,6 +204,12 @@ class TcpTransport(Transport):
         self._sock.close()
 
 
+def link_name(url: str) -> str:
+    """The link as the user names it: ``tcp:HOST:PORT`` for ``socket://HOST:PORT``, else the
+    device."""
+    return "tcp:" + url[len("socket://") :] if url.startswith("socket://") else url
+
+
 def parse_brick_spec(spec: str) -> str:
     """The link URL of a ``--brick`` value: the device of ``serial:DEVICE`` (``serial:COM3``,
     ``serial:/dev/rfcomm0``) or ``socket://HOST:PORT`` of ``tcp:HOST:PORT``; RunError otherwise."""
@@ -222,6 +229,6 @@ def open_transport(url: str, *, timeout: float = 2.0) -> Transport:
     if url.startswith("socket://"):
         host, _, port = url[len("socket://") :].rpartition(":")
         if not port.isdigit():
-            raise RunError(f"link {url!r}: use socket://HOST:PORT")
+            raise RunError(f"link {link_name(url)!r}: use tcp:HOST:PORT")
         return TcpTransport(host, int(port), timeout=timeout)
     return SerialTransport(url, timeout=timeout)
