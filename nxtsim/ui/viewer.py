@@ -335,18 +335,20 @@ class LiveViewer:
             draw_help(surf, _LIVE_HELP)
         return surf
 
-    def hold(self) -> None:
+    def hold(self, stop=None) -> None:
         """After the run: keep showing the last frame until the window is closed.
 
         The run is saved by then, so the keys that save and stop (s, right, q, esc) close the
         window; the keys that would run on (n, left, space, e, enter) say that the run is over.
+        ``stop`` (a :class:`~nxtsim.runner.loop.StopOnSignal`) closes it on SIGTERM or Ctrl-C,
+        so that the command still says where the run folder is.
         """
         if not self.window:
             return
         closing = (pygame.K_ESCAPE, pygame.K_q, pygame.K_s, pygame.K_RIGHT)
         running_on = (pygame.K_n, pygame.K_LEFT, pygame.K_SPACE, pygame.K_e, pygame.K_RETURN)
         self.hold_text = "run finished and saved: esc or s to close"
-        while True:
+        while stop is None or stop.reason is None:
             for event in self.events():
                 if event.type == pygame.QUIT or (
                     event.type == pygame.KEYDOWN and event.key in closing
@@ -429,7 +431,10 @@ def view_run(
             recorder.close(viewer.render(interactive=False))
         viewer.render()
         if hold and result.status == "complete":
-            viewer.hold()
+            from nxtsim.runner.loop import StopOnSignal
+
+            with StopOnSignal() as stop:  # killed while showing the end: still say where it is
+                viewer.hold(stop)
     finally:
         if window:
             pygame.display.quit()
