@@ -17,8 +17,6 @@ import numpy as np
 import pytest
 from helpers import cli
 
-from nxtsim.cli import main
-
 NXC = Path(__file__).parent / "nxc"
 HANG_S = 60  # a case that used to hang must answer well within this
 
@@ -66,11 +64,13 @@ def test_analyze_refuses_values_it_cannot_study(args, flag):
     _refused(r, flag, "got")
 
 
-def test_analyze_overflow_still_studies_a_large_reward(capsys):
-    """A large but representable R_max is studied (the float limit converges relative to R)."""
-    assert main(["analyze", "overflow", "--r-max", "1e6", "--json"]) == 0
-    rows = {r["gamma"]: r for r in json.loads(capsys.readouterr().out)["rows"]}
-    assert rows[0.9]["q_max"] == pytest.approx(10.0, rel=1e-6)
+@pytest.mark.parametrize("r_max", [1e-3, 1e6, 1e20])
+def test_analyze_overflow_still_studies_a_large_or_small_reward(r_max):
+    """A reward the study can represent is studied (the float limit converges relative to R)."""
+    from nxtsim.analysis.fixedpoint_study import overflow_study
+
+    (row,) = overflow_study(alpha=0.5, r_max=r_max, gammas=(0.9,))["rows"]
+    assert row["q_max"] == pytest.approx(10.0, rel=1e-6)
 
 
 # ---------------------------------------------------------------- 2. model sizes
@@ -207,12 +207,12 @@ def test_a_file_saved_with_a_byte_order_mark_is_read(tmp_path, kind):
     from nxtsim.robot.spec import RobotSpec
 
     path = tmp_path / f"{kind}.toml"
-    text = ARENA.format(extra="") if kind == "arena" else "wheel_radius_cm = 2.8\n"
+    text = ARENA.format(extra="") if kind == "arena" else "wheel_diameter_cm = 5.6\n"
     path.write_bytes(b"\xef\xbb\xbf" + text.encode("utf-8"))
     if kind == "arena":
         assert Arena.load(path).name == "fuzz"
     else:
-        assert RobotSpec.load(path).wheel_radius_cm == 2.8
+        assert RobotSpec.load(path).wheel_diameter_cm == 5.6
 
 
 @pytest.mark.parametrize(
