@@ -56,7 +56,6 @@ def view_program(
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     import pygame
 
-    from nxtsim.runner.loop import StopOnSignal
     from nxtsim.vm.machine import INSTRUCTIONS_PER_S
     from nxtsim.vm.run import DEFAULT_WALL_LIMIT_S, Limits, ProgramSession
 
@@ -75,6 +74,19 @@ def view_program(
             f"no display for the window ({exc}): use --no-window --record FILE.png to run headless"
         ) from None
     frame = _Frame(pygame, screen, session, Path(program).name, size)
+    reason, error, frames = _play(pygame, window, session, frame, speed)
+    result = session.finish(reason, error, plots=False)
+    if record:
+        pygame.image.save(screen, record)
+    pygame.quit()
+    return result, frames
+
+
+def _play(pygame, window: bool, session, frame, speed: float) -> tuple[str | None, str | None, int]:
+    """The frame loop until the program ends, a limit, the window or a signal stops it:
+    (reason, firmware error or None, frames drawn)."""
+    from nxtsim.runner.loop import StopOnSignal
+
     frames, reason, error = 0, None, None
     try:
         with StopOnSignal() as stop:
@@ -97,11 +109,7 @@ def view_program(
                     time.sleep(max(0.0, FRAME_MS / 1000 - (time.perf_counter() - t0)))
     except KeyboardInterrupt:
         reason = "interrupted"
-    result = session.finish(reason, error, plots=False)
-    if record:
-        pygame.image.save(screen, record)
-    pygame.quit()
-    return result, frames
+    return reason, error, frames
 
 
 def _keys(pygame, window: bool, session, speed: float) -> tuple[str | None, float]:
