@@ -192,13 +192,14 @@ def read_text_file(
     follow_links: bool = True,
 ) -> str:
     """The UTF-8 text of the regular file ``path``; ``error`` names it as ``what`` otherwise.
+    A leading byte-order mark (Windows Notepad saves one) is dropped.
 
     Refuses, before reading it, anything that is not a regular file and any file larger than
     ``max_bytes`` (see :func:`open_regular_file`).
     """
     data = read_binary_file(path, what, error, max_bytes, follow_links=follow_links)
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise error(f"{short_path(path)}: {_not_utf8(path, what, data, exc)}") from None
 

@@ -21,12 +21,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from nxtsim.analysis.model import FrequentistModel
     from nxtsim.atomic import check_output_file
+    from nxtsim.commands.run import cli_flags
     from nxtsim.errors import ModelError
 
     check_output_file(args.out, "--out", ".npz", ModelError)  # before the log is read
-    model = FrequentistModel.from_steps_csv(
-        args.steps_csv, args.task, n_states=args.n_states, n_actions=args.n_actions
-    )
+    with cli_flags():  # --n-states/--n-actions out of range: named by the flag
+        model = FrequentistModel.from_steps_csv(
+            args.steps_csv, args.task, n_states=args.n_states, n_actions=args.n_actions
+        )
     path = model.save(args.out)
     info = model.summary()
     info["path"] = str(path)
