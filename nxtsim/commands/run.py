@@ -262,7 +262,7 @@ def _run(args: argparse.Namespace) -> int:
     from nxtsim.runner.run import run_task
     from nxtsim.tasks.controller import QLearningController
     from nxtsim.tasks.registry import load_task
-    from nxtsim.vm.run import is_program_path
+    from nxtsim.vm.limits import is_program_path
 
     if is_program_path(args.controller):  # a brick program (.rxe/.nxc) runs on the virtual NXT
         from nxtsim.vm.cli import run_program_command

@@ -84,7 +84,7 @@ def _view(args: argparse.Namespace) -> int:
     from nxtsim.errors import RunError
     from nxtsim.runner.resume import RunAlreadyComplete
     from nxtsim.ui.viewer import view_run
-    from nxtsim.vm.run import is_program_path
+    from nxtsim.vm.limits import is_program_path
 
     if is_program_path(args.controller):  # a brick program: its LCD beside the arena
         from nxtsim.vm.cli import view_program_command

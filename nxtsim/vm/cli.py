@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from nxtsim.vm.limits import DEFAULT_TIME_LIMIT_S, DEFAULT_WALL_LIMIT_S
+
 __all__ = [
     "add_program_arguments",
     "program_limits",
@@ -22,8 +24,6 @@ PROGRAM_FLAGS = {
     "buttons": "--buttons",
     "instructions_per_s": "--instructions-per-s",
 }
-DEFAULT_TIME_LIMIT_S = 900.0  # nxtsim.vm.run.DEFAULT_TIME_LIMIT_S (not imported: --help stays fast)
-DEFAULT_WALL_LIMIT_S = 600.0  # nxtsim.vm.run.DEFAULT_WALL_LIMIT_S
 
 
 def add_program_arguments(p: argparse.ArgumentParser) -> None:

@@ -17,6 +17,16 @@ from pathlib import Path
 from nxtsim.atomic import with_filename, write_atomic, writing
 from nxtsim.errors import OptionError, ProgramError, RunError
 from nxtsim.vm.files import BrickFiles
+from nxtsim.vm.limits import (  # re-exported: the run's bounds
+    DEFAULT_TIME_LIMIT_S,
+    DEFAULT_WALL_LIMIT_S,
+    MAX_INSTRUCTIONS,
+    MAX_INSTRUCTIONS_PER_S,
+    MAX_TIME_LIMIT_S,
+    MAX_WALL_LIMIT_S,
+    MIN_INSTRUCTIONS_PER_S,
+    is_program_path,
+)
 from nxtsim.vm.machine import INSTRUCTIONS_PER_S, VM
 from nxtsim.vm.rxe import load_rxe
 from nxtsim.vm.syscalls import ButtonScript
@@ -26,23 +36,8 @@ __all__ = ["ProgramRun", "ProgramSession", "Limits", "run_program", "load_progra
 
 TRACE_COLUMNS = ["time_ms", "kind", "port", "what", "value", "x_cm", "y_cm", "heading_deg",
                  "battery_mv"]  # fmt: skip
-PROGRAM_SUFFIXES = (".rxe", ".nxc")
-DEFAULT_TIME_LIMIT_S = 900.0  # s of brick time: 2000 steps of 250 ms and the program's own time
-MAX_TIME_LIMIT_S = 86_400.0  # s of brick time: a day
-#: wall seconds a program may run (the course's wander programs take well under a minute for
-#: their 900 s of brick time; a program of many busy tasks could take hours)
-DEFAULT_WALL_LIMIT_S = 600.0
-MAX_WALL_LIMIT_S = 86_400.0
-MIN_INSTRUCTIONS_PER_S = 1_000  # the CPU-time model's range (the real brick: 1.2 x 10^5)
-MAX_INSTRUCTIONS_PER_S = 10_000_000
-MAX_INSTRUCTIONS = 10**12  # --max-instructions at most
 CHUNK_MS = 1000  # brick ms run between checks for Ctrl-C and the wall time, at most
 CHUNK_INSTRUCTIONS = 120_000  # instructions run between those checks, at most (~0.1 s of wall)
-
-
-def is_program_path(arg: str | None) -> bool:
-    """True if a ``nxtsim run`` argument names a brick program (.rxe or .nxc)."""
-    return bool(arg) and str(arg).lower().endswith(PROGRAM_SUFFIXES)
 
 
 @dataclass
