@@ -281,7 +281,7 @@ def _run(args: argparse.Namespace) -> int:
                 resume=args.resume,
                 steps=args.steps,
                 progress=True,
-                plots=not args.no_plots,
+                plots=False if args.no_plots else "worker",
                 debug=debug,
                 exit_at_once=True,
             )
@@ -291,7 +291,11 @@ def _run(args: argparse.Namespace) -> int:
     else:
         opts = options_from_args(args)
         result = run_task(
-            opts, progress=True, plots=not args.no_plots, debug=debug, exit_at_once=True
+            opts,
+            progress=True,
+            plots=False if args.no_plots else "worker",
+            debug=debug,
+            exit_at_once=True,
         )
     s = result.summary
     cls = load_task(s["controller"] if not args.resume else result.summary["controller"])

@@ -101,7 +101,8 @@ def learning_figure(steps_csv: str | Path, summary: dict | None = None):
     bat.set_ylabel("battery (V)\nper 100 steps", fontsize=9)
     bat.set_xlabel("step")
     bat.grid(alpha=0.3)
-    fig.tight_layout()
+    # fixed margins for the fixed figure size: tight_layout would draw the figure once more
+    fig.subplots_adjust(left=0.1, right=0.98, top=0.86, bottom=0.16, hspace=0.12)
     return fig
 
 
@@ -181,5 +182,5 @@ def trajectory_figure(steps_csv: str | Path, arena):
         ax.plot(xy[-1, 0], xy[-1, 1], "s", color="black", label="end", zorder=3)
         ax.legend(loc="lower left", bbox_to_anchor=(0, 1.0), ncol=2, fontsize=8, frameon=False)
     ax.set_title(f"arena {arena.name}: path of the axle centre, {len(xy)} steps", pad=18)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.12, right=0.95, top=0.88, bottom=0.1)  # (see learning_figure)
     return fig

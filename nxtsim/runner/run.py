@@ -113,7 +113,7 @@ def run_task(
     *,
     resume: str | Path | None = None,
     progress: bool = False,
-    plots: bool = True,
+    plots: bool | str = True,
     debug=None,
     brick=None,
     sim=None,
@@ -131,7 +131,8 @@ def run_task(
     draws from it) and may raise :class:`StopRun`. ``debug(update, learner, task_cls)`` is shown
     each update (``--debug``); it may raise :class:`StopRun` too. Ctrl-C or SIGTERM stop the run
     (:class:`~nxtsim.runner.loop.StopOnSignal`); a second one raises KeyboardInterrupt, or with
-    ``exit_at_once`` (the command line) ends the process at once.
+    ``exit_at_once`` (the command line) ends the process at once. ``plots="worker"`` draws the
+    plots in a process started as the run begins (:mod:`~nxtsim.runner.plot_worker`).
     """
     steps_given = False
     if resume is not None:
@@ -177,6 +178,7 @@ class _Run:
         self.checkpoint: tuple[int, Any] = (0, None)  # a real brick's resume: its step, learner
         self.header = STEP_COLUMNS if self.learning else REFLEX_COLUMNS
         self.exit_at_once = False  # a second Ctrl-C ends the process (the command line)
+        self.plot_worker = None  # the process drawing the plots (execute, plots="worker")
 
     def _prepare_out(self) -> None:
         """Make (or, resuming, read and check) the run folder; nothing is changed in a folder
@@ -250,6 +252,9 @@ class _Run:
         return sink, len(rows) + 1, learner
 
     def execute(self, *, progress, plots, debug, brick, sim, on_step) -> RunResult:
+        from nxtsim.runner.plot_worker import PlotWorker
+
+        self.plot_worker = PlotWorker() if plots == "worker" and self.write_files else None
         try:
             if self.resuming:  # the folder is checked before the brick is touched
                 self._prepare_out()
@@ -270,6 +275,8 @@ class _Run:
                         target.brick.close()
                 raise
         finally:
+            if self.plot_worker is not None:
+                self.plot_worker.close()
             if self.lock is not None:
                 self.lock.close()
 
@@ -425,8 +432,9 @@ class _Run:
 
             files.append(write_run_log(out, self.cls, learner, self.opts, self.n_steps).name)
         if plots and steps_done > 0:
-            from nxtsim.runner.plots import write_run_plots
+            from nxtsim.runner.plot_worker import draw_plots
 
             arena = target.sim.arena if target.sim is not None else None
-            files += [p.name for p in write_run_plots(out, summary, arena, self.learning)]
+            drawn = draw_plots(out, summary, arena, self.learning, self.plot_worker)
+            files += [p.name for p in drawn]
         return files
