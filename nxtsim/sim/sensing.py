@@ -16,7 +16,7 @@ import pymunk
 
 from nxtsim.robot.spec import RobotSpec
 
-__all__ = ["Sensing", "ROBOT_GROUP"]
+__all__ = ["Sensing", "CffiSensing", "make_sensing", "ROBOT_GROUP"]
 
 ROBOT_GROUP = 1  # shape-filter group of the robot's own shapes (the sonar ignores them)
 
@@ -93,12 +93,17 @@ class Sensing:
         if not points:
             return
         impulse = arbiter.total_impulse
+        along_axis = abs(impulse.x * frame[2] + impulse.y * frame[3]) / len(points)
+        mine = [p.point_a if mine_is_a else p.point_b for p in points]
+        self._lever(along_axis, frame, [(q.x, q.y) for q in mine], push)
+
+    def _lever(self, along_axis: float, frame: tuple, points, push: list[float]) -> None:
+        """Share ``along_axis`` (the push per contact point) between the two buttons by where
+        each point (world x, y) is across the robot (the lever of :meth:`bumpers`)."""
         ox, oy, cos_a, sin_a = frame
-        along_axis = abs(impulse.x * cos_a + impulse.y * sin_a) / len(points)
         d = self.button_half_spacing_cm
-        for p in points:
-            q = p.point_a if mine_is_a else p.point_b
-            y = (q.y - oy) * cos_a - (q.x - ox) * sin_a  # across the robot, body frame
+        for px, py in points:
+            y = (py - oy) * cos_a - (px - ox) * sin_a  # across the robot, body frame
             push[0] += along_axis * (d + y) / (2 * d)
             push[1] += along_axis * (d - y) / (2 * d)
 
@@ -158,3 +163,44 @@ class Sensing:
                 for p in hit.contact_point_set.points:
                     deepest = max(deepest, -p.distance)
         return deepest
+
+
+class CffiSensing(Sensing):
+    """:class:`Sensing` whose arbiters are read through Chipmunk's functions as pymunk's cffi
+    module declares them (``cpArbiterGetShapes``, ``cpArbiterGetContactPointSet``,
+    ``cpArbiterTotalImpulse``): the same numbers without building pymunk's Python objects per
+    contact, about half the time of a reading in contact (:mod:`nxtsim.sim.stepper`'s self-test
+    compares the two)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        from pymunk._chipmunk import ffi, lib
+
+        self._lib = lib
+        self._bar_handles = {shape._shape for shape in self.bar_shapes}
+        self._pair = (ffi.new("cpShape *[1]"), ffi.new("cpShape *[1]"))
+
+    def _add_push(self, arbiter: pymunk.Arbiter, frame: tuple, push: list[float]) -> None:
+        lib, (first, second) = self._lib, self._pair
+        handle = arbiter._arbiter
+        lib.cpArbiterGetShapes(handle, first, second)
+        if first[0] in self._bar_handles:
+            mine_is_a = True
+        elif second[0] in self._bar_handles:
+            mine_is_a = False
+        else:
+            return
+        contacts = lib.cpArbiterGetContactPointSet(handle)
+        count = contacts.count
+        if not count:
+            return
+        impulse = lib.cpArbiterTotalImpulse(handle)
+        along_axis = abs(impulse.x * frame[2] + impulse.y * frame[3]) / count
+        points = contacts.points
+        mine = [points[i].pointA if mine_is_a else points[i].pointB for i in range(count)]
+        self._lever(along_axis, frame, [(q.x, q.y) for q in mine], push)
+
+
+def make_sensing(path: str, *args) -> Sensing:
+    """The sensing of a world on the physics ``path`` (:func:`~.stepper.physics_path`)."""
+    return (CffiSensing if path == "cffi" else Sensing)(*args)

@@ -8,9 +8,11 @@ Two ways, the same numbers:
 * ``"pymunk"``: pymunk's public API (``Space.step``, ``Body.position``, ...), used where the cffi
   module cannot be imported or fails the self-test.
 
-Neither reads or writes Chipmunk's memory: every value goes through a declared C function. Before
-the first world uses ``"cffi"``, :func:`physics_path` steps a small body-and-joints system both
-ways and compares the result bit for bit; if it differs, it warns once and every world of the
+Neither reads or writes Chipmunk's memory: every value goes through a declared C function. The
+sensors follow the same path (:class:`~nxtsim.sim.sensing.CffiSensing` reads the arbiters through
+Chipmunk's functions). Before the first world uses ``"cffi"``, :func:`physics_path` steps a small
+body-and-joints system both ways, reads its contacts both ways, and compares the results bit for
+bit; if it differs, it warns once and every world of the
 process uses ``"pymunk"``. ``NXTSIM_PHYSICS=pymunk`` forces the public path (the tests use it to
 show that both give the same ``steps.csv``).
 """
@@ -109,20 +111,29 @@ def _probe_system() -> tuple[pymunk.Space, pymunk.Body, pymunk.Body]:
     return space, body, drive
 
 
-def _probe(stepper_class) -> tuple[float, ...]:
+def _probe(path: str) -> tuple[float, ...]:
+    """The probe system's state after a run into its wall and a spin against it, with the push
+    its box (as if it were the bumper bar) puts on two buttons, all computed on ``path``."""
+    from nxtsim.robot.spec import RobotSpec
+    from nxtsim.sim.sensing import make_sensing
+
     space, body, drive = _probe_system()
-    stepper = stepper_class(space, body, drive)
-    for k in range(40):  # forward into the wall, then a spin against it
+    stepper = (CffiStepper if path == "cffi" else PublicStepper)(space, body, drive)
+    sensing = make_sensing(path, space, body, list(body.shapes), RobotSpec(), 1.0)
+    pushes = []
+    for k in range(40):
         stepper.tick(15.0 if k < 25 else 2.0, 0.0 if k < 25 else 2.5, 5, 0.01)
-    return (*body.position, body.angle, *body.velocity, body.angular_velocity)
+        pushes += sensing.button_pushes()
+    return (*body.position, body.angle, *body.velocity, body.angular_velocity, *pushes)
 
 
 def _cffi_agrees() -> bool:
     """True if stepping through the C functions gives pymunk's numbers, bit for bit."""
     try:
-        return _probe(CffiStepper) == _probe(PublicStepper)
+        cffi, public = _probe("cffi"), _probe("pymunk")
     except (AttributeError, TypeError):  # a pymunk whose objects hold no C handle by that name
         return False
+    return cffi == public and any(public[6:])  # equal, and the box did press on the buttons
 
 
 def physics_path() -> str:

@@ -23,8 +23,8 @@ from nxtsim.arena.model import Arena, Pose
 from nxtsim.robot.spec import RobotSpec
 from nxtsim.sim.devices import Battery, Motor, SensorTable, Ultrasonic
 from nxtsim.sim.devices.base import RngFor
-from nxtsim.sim.sensing import ROBOT_GROUP, Sensing
-from nxtsim.sim.stepper import make_stepper
+from nxtsim.sim.sensing import ROBOT_GROUP, make_sensing
+from nxtsim.sim.stepper import make_stepper, physics_path
 
 __all__ = ["World", "ROBOT_GROUP"]
 
@@ -63,7 +63,8 @@ class World:
         #: steps Chipmunk through the process's physics path (:mod:`nxtsim.sim.stepper`)
         self.stepper = make_stepper(space, self.body, self.drive)
         #: what the sensors read from the space (the bar's buttons, its contacts, the sonar's rays)
-        self.sensing = Sensing(space, self.body, self.bumper_shapes, spec, self._touch_impulse)
+        self.sensing = make_sensing(physics_path(), space, self.body, self.bumper_shapes, spec,
+                                    self._touch_impulse)  # fmt: skip
         self.motor_ticks = 0  #: motor ticks run so far
         self.left_motor = Motor(spec, spec.motor_gain_left)
         self.right_motor = Motor(spec, spec.motor_gain_right, spec.motor_deadband_extra_right_v)
@@ -239,28 +240,32 @@ class World:
 
         The battery's voltage and each wheel's target speed and lag are worked out once. Each
         motor tick (to the next multiple of ``motor_tick_ms``, or to the end) runs each motor's
-        exact first-order lag (:meth:`~nxtsim.sim.devices.Motor.run_for`); the mean wheel speeds
+        exact first-order lag (:meth:`~nxtsim.sim.devices.Motor.run_through`); the mean wheel speeds
         over the tick drive the drive body through the physics substeps that end in the tick.
         """
         left, right, battery = self.left_motor, self.right_motor, self.battery
         current = battery.current_a((left, right))
         volts = battery.supply(current)
         (target_l, tau_l), (target_r, tau_r) = left.lag(volts), right.lag(volts)
-        tick_ms, substep_ms, substep_s = self._tick_ms, self._substep_ms, self._substep_s
-        cm_per_deg, per_track, tick = self._deg_to_cm, self._per_track, self.stepper.tick
+        tick_ms, substep_ms = self._tick_ms, self._substep_ms
         t, end, physics_ms = self.time_ms, self.time_ms + ms, self._physics_ms
-        ticks = 0
+        durations, substeps = [], []  # each motor tick's ms, and the substeps that end in it
         while t < end - 1e-9:
             dt = min(tick_ms - t % tick_ms, end - t)
-            mean_l = left.run_for(dt, target_l, tau_l)
-            mean_r = right.run_for(dt, target_r, tau_r)
             t += dt
-            substeps = int((t - physics_ms) / substep_ms + 1e-9)  # the substeps ending here
-            physics_ms += substeps * substep_ms
-            speed = 0.5 * (mean_l + mean_r) * cm_per_deg
-            tick(speed, (mean_r - mean_l) * cm_per_deg * per_track, substeps, substep_s)
-            ticks += 1
+            n = int((t - physics_ms) / substep_ms + 1e-9)
+            physics_ms += n * substep_ms
+            durations.append(dt)
+            substeps.append(n)
         self.time_ms, self._physics_ms = t, physics_ms
-        self.motor_ticks += ticks
+        means_l = left.run_through(durations, target_l, tau_l)
+        means_r = right.run_through(durations, target_r, tau_r)
+        cm_per_deg, per_track, tick, substep_s = (
+            self._deg_to_cm, self._per_track, self.stepper.tick, self._substep_s
+        )
+        for mean_l, mean_r, n in zip(means_l, means_r, substeps, strict=True):
+            speed = 0.5 * (mean_l + mean_r) * cm_per_deg
+            tick(speed, (mean_r - mean_l) * cm_per_deg * per_track, n, substep_s)
+        self.motor_ticks += len(durations)
         self.sensing.moved()
         battery.drain(current, ms)

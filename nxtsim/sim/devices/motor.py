@@ -22,7 +22,7 @@ class Motor:
     """An NXT servo motor driven open-loop (NXC ``OnFwd``/``OnRev``), with its encoder.
 
     Wheel speed follows a first-order lag, ``speed(t) = target + (s0 - target) exp(-t / tau)``
-    (integrated exactly by :meth:`run_for` at each of the world's motor ticks), toward
+    (integrated exactly by :meth:`run_through` at the world's motor ticks), toward
     ``gain * k * (V_eff - V_deadband)`` where ``V_eff = |power| / 100 * V_battery``
     (docs/physics.md: ~700 deg/s loaded at power 100 on a full battery). The encoder counts the
     wheel's rotation in whole degrees, whatever the body does: a wheel slipping against a wall
@@ -101,16 +101,21 @@ class Motor:
                 return (s if self.power > 0 else -s), self.lag_tau_ms
         return 0.0, self.lag_tau_ms
 
-    def run_for(self, dt_ms: float, target_dps: float, tau_ms: float) -> float:
-        """Run the lag for ``dt_ms`` toward ``target_dps`` with time constant ``tau_ms`` (the
-        values :meth:`lag` gave): the exact solution of the first-order lag moves
-        :attr:`speed_dps`, and the speed's mean over the interval (deg/s, returned) moves
-        :attr:`angle_deg`."""
-        decay = math.exp(-dt_ms / tau_ms)
-        mean_dps = target_dps + (self.speed_dps - target_dps) * tau_ms / dt_ms * (1.0 - decay)
-        self.speed_dps = target_dps + (self.speed_dps - target_dps) * decay
-        self.angle_deg += mean_dps * dt_ms * 0.001
-        return mean_dps
+    def run_through(self, durations_ms: list[float], target_dps: float, tau_ms: float) -> list:
+        """Run the lag toward ``target_dps`` with time constant ``tau_ms`` (what :meth:`lag`
+        gave) through each of ``durations_ms`` in turn (a run's motor ticks): the exact solution
+        of the first-order lag moves :attr:`speed_dps`, and the speed's mean over each interval
+        moves :attr:`angle_deg`. Returns each interval's mean speed (deg/s)."""
+        exp, speed, angle = math.exp, self.speed_dps, self.angle_deg
+        means = []
+        for dt_ms in durations_ms:
+            decay = exp(-dt_ms / tau_ms)
+            mean_dps = target_dps + (speed - target_dps) * tau_ms / dt_ms * (1.0 - decay)
+            speed = target_dps + (speed - target_dps) * decay
+            angle += mean_dps * dt_ms * 0.001
+            means.append(mean_dps)
+        self.speed_dps, self.angle_deg = speed, angle
+        return means
 
     def rotation_count(self) -> int:
         """Whole degrees since the last reset (NXC ``MotorRotationCount``)."""
