@@ -112,15 +112,18 @@ def _write_all(fd: int, data: bytes) -> None:
         view = view[os.write(fd, view) :]
 
 
-def write_atomic(path: str | os.PathLike, data: str | bytes) -> Path:
+def write_atomic(path: str | os.PathLike, data: str | bytes, durable: bool = True) -> Path:
     """Write ``data`` (text is UTF-8) to ``path`` all at once: readers see the old file or the
     new one, never a part. The temporary file has a unique name, so two writers never share it;
-    on any failure it is removed, the old file is left intact, and the OSError names ``path``."""
+    on any failure it is removed, the old file is left intact, and the OSError names ``path``.
+    ``durable`` syncs the data to the disk before the rename (a power cut keeps the old file or
+    the new one); a file that can be made again (timing.json) skips that wait."""
     with replaced(path) as tmp:
         fd = os.open(tmp, os.O_WRONLY)
         try:
             _write_all(fd, data.encode("utf-8") if isinstance(data, str) else data)
-            os.fsync(fd)
+            if durable:
+                os.fsync(fd)
         finally:
             os.close(fd)
     return Path(path)

@@ -51,14 +51,16 @@ def read_exploit_learner(run_dir: str | Path):
 
 class CheckpointSink:
     """Saves the learner every ``every`` steps after ``after`` (replayed steps are not saved);
-    flushes ``steps`` first so that the log holds every step the checkpoint has learned from."""
+    flushes ``steps`` first so that the log holds every step the checkpoint has learned from.
+    The run's ``last`` step is left to the run's final checkpoint, written as the run ends."""
 
-    def __init__(self, out: Path, every: int, after: int, steps):
+    def __init__(self, out: Path, every: int, after: int, steps, last: int | None = None):
         self.out, self.every, self.after, self.steps = out, every, after, steps
+        self.last = last
 
     def on_step(self, event) -> None:
         step = event.step
-        if self.every and step % self.every == 0 and step > self.after:
+        if self.every and step % self.every == 0 and step > self.after and step != self.last:
             self.steps.flush()
             save_checkpoint(self.out, step, event.learner)
 

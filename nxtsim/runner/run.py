@@ -295,7 +295,8 @@ class _Run:
         if bar is not None:
             sinks.append(bar)
         if self.out is not None and self.learning:
-            sinks.append(CheckpointSink(self.out, self.opts.checkpoint_every, csv.verify_upto, csv))
+            sinks.append(CheckpointSink(self.out, self.opts.checkpoint_every, csv.verify_upto, csv,
+                                        last=self.n_steps))  # fmt: skip
         hint = f": continue with: nxtsim run --resume {self.out}" if self.out else ""
         stop = StopOnSignal(self.cls.SOURCE, exit_at_once=self.exit_at_once, resume_hint=hint)
         loop = RunLoop(
@@ -426,7 +427,7 @@ class _Run:
                   "physics": summary.get("physics")}  # fmt: skip
         if target.stats() is not None:
             timing["link"] = target.stats()
-        write_atomic(out / "timing.json", json.dumps(timing, indent=1) + "\n")
+        write_atomic(out / "timing.json", json.dumps(timing, indent=1) + "\n", durable=False)
         if self.learning:
             from nxtsim.runner.octave_log import write_run_log
 

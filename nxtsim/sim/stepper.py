@@ -77,9 +77,8 @@ class CffiStepper(PublicStepper):
     def tick(self, speed_cm_s: float, spin_rad_s: float, substeps: int, substep_s: float) -> None:
         """As :meth:`PublicStepper.tick`, through the C functions."""
         lib, c_body, c_drive, c_space = self._lib, self._c_body, self._c_drive, self._c_space
-        pos = lib.cpBodyGetPosition(c_body)
         angle = lib.cpBodyGetAngle(c_body)
-        lib.cpBodySetPosition(c_drive, (pos.x, pos.y))
+        lib.cpBodySetPosition(c_drive, lib.cpBodyGetPosition(c_body))  # the cpVect as it came
         lib.cpBodySetAngle(c_drive, angle)
         lib.cpBodySetVelocity(
             c_drive, (speed_cm_s * math.cos(angle), speed_cm_s * math.sin(angle))
