@@ -9,7 +9,6 @@ the script)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -81,7 +80,9 @@ def test_the_commands_still_give_the_stored_figures(tmp_path):
 
 
 def test_the_script_is_not_shipped_and_runs_from_the_repository():
-    assert importlib.util.find_spec("nxtsim.benchmarks.docs_tables") is None
+    shipped = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    assert '"nxtsim.benchmarks" = "benchmarks"' in shipped and "tools" not in shipped
+    assert not (ROOT / "benchmarks" / "docs_tables.py").exists()  # benchmarks/ is installed
     proc = subprocess.run([sys.executable, str(ROOT / "tools" / "docs_tables.py"), "--help"],
                           capture_output=True, text=True, timeout=60)  # fmt: skip
     assert proc.returncode == 0, proc.stderr

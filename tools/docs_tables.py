@@ -1,6 +1,6 @@
 """The docs' figures that commands produce, written into the docs by running those commands.
 
-Command line (from the repository's folder, once nxtsim is installed; ~5 minutes on 2 cores)::
+Command line (from the repository's folder, once nxtsim is installed; under a minute on 2 cores)::
 
     python tools/docs_tables.py [--root .] [--work DIR]   # run the commands, rewrite the docs
     python tools/docs_tables.py --render-only             # rewrite the docs from the stored data
