@@ -81,7 +81,7 @@ def test_the_commands_still_give_the_stored_figures(tmp_path):
 
 def test_the_script_is_not_shipped_and_runs_from_the_repository():
     shipped = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
-    assert '"nxtsim.benchmarks" = "benchmarks"' in shipped and "tools" not in shipped
+    assert '"nxtsim.benchmarks" = "benchmarks"' in shipped and '"tools' not in shipped
     assert not (ROOT / "benchmarks" / "docs_tables.py").exists()  # benchmarks/ is installed
     proc = subprocess.run([sys.executable, str(ROOT / "tools" / "docs_tables.py"), "--help"],
                           capture_output=True, text=True, timeout=60)  # fmt: skip
