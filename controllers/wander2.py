@@ -6,18 +6,16 @@ a2 left-turn, a3 right-turn, a4 forward); speed 50; rewards, alpha, gamma, epsil
 Learned policy (Table 6): s1 -> a2 or a3, s2 -> a3, s3 -> a2, s4 -> a2 or a3, s5 -> a4.
 In scenario A it was learned in 531 steps on average (128 to 1154).
 
-The paper gives no threshold. The task's near state means "an obstacle about 6 cm ahead of the
-bumper bar, not yet touched" (as the project has always defined it). NEAR_CM is a sonar reading,
-so it follows from where the sensor sits: on the course robot as built the sonar is above the axle,
-9 cm behind the bar face, and reads 0.976 d + 1.9 cm (docs/physics.md): 15 cm (bar 6 cm from the
-wall) reads 16.5. With the sonar 19 cm behind the bar (``--robot legacy-sonar-back``) the same gap
-was NEAR_CM = 25. The sonar is read only when no bumper is pressed.
+The paper gives no threshold. NEAR_CM is the course code's published threshold for this robot as
+built, 25 (nxc/wander2.nxc; wander-3's first range ends at 25 too): a sourced value, not one chosen
+for the table it gives. With the sonar above the axle, 9 cm behind the bar face, 25 reads as the bar
+~15 cm from the wall (docs/physics.md). The sonar is read only when no bumper is pressed, so a step
+in contact costs the loop's time alone (no SensorUS).
 """
 
 from nxtsim import QLearningController
 from nxtsim.tasks.wander import (
     LOOP_TIME_MS,
-    SENSOR_US_MS,
     SONAR,
     bumpers,
     encoder_reward,
@@ -27,7 +25,7 @@ from nxtsim.tasks.wander import (
 )
 
 SPEED = 50  # % power (paper 5.2.3)
-NEAR_CM = 16  # sonar reading (cm) at or below which an obstacle is near: ~6 cm ahead of the bar
+NEAR_CM = 25  # sonar reading (cm) at or below which an obstacle is near (the course code's)
 
 
 class Wander2(QLearningController):
@@ -36,7 +34,7 @@ class Wander2(QLearningController):
     N_STATES = 5
     N_ACTIONS = 4
     STEP_TIME = 250  # ms
-    PROGRAM_TIME_MS = LOOP_TIME_MS + SENSOR_US_MS  # ms: the sonar is read without contact
+    PROGRAM_TIME_MS = LOOP_TIME_MS  # ms; a step without contact reads the sonar: +sonar_read_ms
     N_STEPS = 2000
     INITIAL_POLICY = 1
     ALPHA = 0.02

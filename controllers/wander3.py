@@ -15,7 +15,6 @@ from nxtsim.tasks.wander import (
     LEFT_WHEEL,
     LOOP_TIME_MS,
     RIGHT_WHEEL,
-    SENSOR_US_MS,
     SONAR,
     bumpers,
     encoder_reward,
@@ -33,7 +32,7 @@ class Wander3(QLearningController):
     N_STATES = 16
     N_ACTIONS = 9
     STEP_TIME = 250  # ms
-    PROGRAM_TIME_MS = LOOP_TIME_MS + SENSOR_US_MS  # ms: the sonar is read every step
+    PROGRAM_TIME_MS = LOOP_TIME_MS  # ms; each step's sonar read adds its own (sonar_read_ms)
     N_STEPS = 2000
     INITIAL_POLICY = 1
     ALPHA = 0.02

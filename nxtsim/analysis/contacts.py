@@ -1,7 +1,8 @@
 """The contact study (``nxtsim analyze contacts``): what each action does from each contact state.
 
 A task runs in the simulator with actions drawn uniformly over its actions (as the paper's data
-collection, 4.3.2), each step lasting the task's ``STEP_TIME`` plus its ``PROGRAM_TIME_MS``. For
+collection, 4.3.2), each step lasting the task's ``STEP_TIME`` plus its program time
+(``PROGRAM_TIME_MS`` and the step's sonar reads, :func:`nxtsim.learning.step.program_time_ms`). For
 every step that starts with a bumper pressed it records the state reached, whether the bar came
 free (no bumper pressed at the next observation), where on the bar the contact was, the angle of
 the wall to the robot's heading, and the robot's outline before and after. From these:
@@ -165,6 +166,7 @@ def contact_study(
     The task's own ``observe_state`` and ``execute_action`` run on a simulated brick; a state is a
     contact state when a bumper was pressed at most of its observations.
     """
+    from nxtsim.learning.step import program_time_ms
     from nxtsim.sim.simulation import Simulation, child_rng
     from nxtsim.tasks.controller import QLearningController
     from nxtsim.tasks.registry import load_task
@@ -178,7 +180,7 @@ def contact_study(
     world, brick, controller = sim.world, sim.brick, cls()
     controller.setup(brick)
     rng = child_rng(seed, "contact-study")
-    step_ms, program_ms = cls.STEP_TIME, getattr(cls, "PROGRAM_TIME_MS", 0)
+    step_ms = cls.STEP_TIME
     pressed_visits = np.zeros((cls.N_STATES + 1, 2), dtype=int)  # [state] -> (pressed, visits)
     raw = []
     s = controller.observe_state(brick)
@@ -188,11 +190,13 @@ def contact_study(
         contact = _contact_of(world) if pressed else None
         before = sim.robot_pose()
         a = int(rng.integers(1, cls.N_ACTIONS + 1))
+        read_ms = brick.read_time_ms
         controller.execute_action(brick, a)
         brick.wait(step_ms)
         sp = controller.observe_state(brick)
         freed = not any(world.bumpers())
         controller.obtain_reward(brick, s, a, sp)
+        program_ms = program_time_ms(controller, brick, read_ms)  # the loop's and reads' time
         if program_ms:
             brick.wait(program_ms)
         if contact is not None:

@@ -11,9 +11,10 @@ Paper Fig. 1::
 ``obtain_reward`` and the class constants ``STEP_TIME`` and ``PROGRAM_TIME_MS``) on any Brick. The
 run loop (:mod:`nxtsim.runner.loop`), the viewer (through the run loop) and the Gymnasium
 environment (:mod:`nxtsim.gym`, with the agent's action and no learner) all call it; a test checks
-the vectorised learner against it row by row. After observing s' the step waits the task's own
-program time (``PROGRAM_TIME_MS`` of brick time, 0 by default) once the reward is read, so that a
-task can model what its NXC program spends computing (docs/physics.md). Whatever a task method raises becomes a
+the vectorised learner against it row by row. After observing s' the step waits the program's own
+time once the reward is read (:func:`program_time_ms`: the task's ``PROGRAM_TIME_MS``, 0 by
+default, plus the brick time of the sonar reads the step made), so that a task models what its NXC
+program spends outside ``Wait`` (docs/physics.md). Whatever a task method raises becomes a
 :class:`~nxtsim.errors.ControllerError` that names the task's file, line and method.
 """
 
@@ -31,6 +32,7 @@ __all__ = [
     "learning_step",
     "act_and_observe",
     "reflex_step",
+    "program_time_ms",
     "first_state",
     "task_error",
     "call_task",
@@ -190,8 +192,8 @@ def learning_step(
     step, or the Gymnasium agent's action); otherwise ``learner`` chooses. ``learner`` None (Gym)
     or ``learn`` False (``--exploit``) leave the Q-table alone. ``read_battery`` reads the battery
     once after the reward (the log's battery column; on a real brick a read is a command).
-    ``program_time`` False skips the task's ``PROGRAM_TIME_MS`` wait: over a link the PC's own
-    computing time passes for real and must not be simulated on top.
+    ``program_time`` False skips the program-time wait (:func:`program_time_ms`): over a link the
+    PC's own computing time passes for real and must not be simulated on top.
     """
     a, strategy = choice if choice is not None else learner.select_action(s)
     sp, r = act_and_observe(task, brick, s, a, read_battery=read_battery, program_time=program_time)
@@ -216,6 +218,7 @@ def act_and_observe(
     (:mod:`nxtsim.runner.batch`) call it for each robot between one choice and one update of all
     their learners."""
     phase = "execute_action"  # the part running, for an error message
+    read_ms = getattr(brick, "read_time_ms", 0) if program_time else 0
     try:
         task.execute_action(brick, a)
         phase = ""
@@ -225,8 +228,10 @@ def act_and_observe(
         phase = "obtain_reward"
         r = checked_reward(task, task.obtain_reward(brick, s, a, sp))
         phase = ""
-        if program_time and task.PROGRAM_TIME_MS:
-            brick.wait(task.PROGRAM_TIME_MS)  # the NXC loop's own time after the reward
+        if program_time:
+            wait = program_time_ms(task, brick, read_ms)
+            if wait:
+                brick.wait(wait)  # the NXC loop's own time after the reward
     except _PASSED_THROUGH:
         raise
     except BaseException as exc:  # a brick's PortError too: the message says where in the task
@@ -238,10 +243,23 @@ def act_and_observe(
     return sp, r
 
 
+def program_time_ms(task, brick, read_ms_before: int = 0) -> int:
+    """The brick time (ms) a step's own program took outside ``Wait``: the task's
+    ``PROGRAM_TIME_MS`` (the loop's display, tone and update) plus what the step's sensor reads
+    cost on the brick (a simulated brick's ``read_time_ms`` since ``read_ms_before``: NXC's
+    ``SensorUS`` takes ``sonar_read_ms``, 15-30 ms, each call). So a step that read no sonar
+    (wander-2 with a bumper pressed) is charged the loop alone. A brick that keeps no
+    ``read_time_ms`` (a real one passes its time for real) adds nothing."""
+    return task.PROGRAM_TIME_MS + getattr(brick, "read_time_ms", 0) - read_ms_before
+
+
 def reflex_step(controller, brick, step: int) -> None:
-    """One step of a reflex controller: ``control(brick, step)``, then wait ``STEP_TIME``."""
+    """One step of a reflex controller: ``control(brick, step)``, then wait ``STEP_TIME``, then
+    the program's own time (:func:`program_time_ms`)."""
     cls = type(controller)
+    read_ms = getattr(brick, "read_time_ms", 0)
     call_task(controller, "control", brick, step)
     brick.wait(cls.STEP_TIME)
-    if cls.PROGRAM_TIME_MS:
-        brick.wait(cls.PROGRAM_TIME_MS)
+    wait = program_time_ms(controller, brick, read_ms)
+    if wait:
+        brick.wait(wait)

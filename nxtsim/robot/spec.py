@@ -87,6 +87,7 @@ FIELD_RANGES: dict[str, FieldRange] = {
     "sonar_min_cm": FieldRange(0.0, 50.0, "the sonar is blind closer than ~6 cm"),
     "sonar_period_ms": FieldRange(1, 1000, "the LEGO sonar pings at ~20 Hz"),
     "sonar_dropout": FieldRange(0.0, 0.99, "a probability below 1"),
+    "sonar_read_ms": FieldRange(0, 1000, "NXC's SensorUS takes 15-30 ms of brick time"),
     "command_latency_ms": FieldRange(0.0, 2000.0, "Bluetooth adds ~60 ms"),
     "substep_ms": FieldRange(1.0, 20.0, "a physics substep the solver keeps stable"),
     "motor_tick_ms": FieldRange(1.0, 250.0, "at most one learning step"),
@@ -165,6 +166,8 @@ class RobotSpec:
     sonar_min_cm: float = 6.0  # closer than this the reading is unreliable
     sonar_period_ms: int = 50  # ~20 Hz; the last reading is held in between
     sonar_dropout: float = 0.005  # probability a reading is lost (255)
+    sonar_read_ms: int = 22  # brick time of one NXC SensorUS call (a 15 ms wait, the I2C request,
+    #                          15 ms polls: 15-30 ms), charged to the step that read it
     # --- light sensor (nxtsim.sim.devices.light; figures and sources in docs/physics.md) ---
     light_sensor_port: int = 0  # 1-4 = S1..S4 as printed on the brick; 0 = no light sensor
     light_x_cm: float = 8.0  # the spot on the floor, ahead of the axle (under the bumper arm)

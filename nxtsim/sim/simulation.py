@@ -67,6 +67,11 @@ class SimBrick:
             if all(p in self._motors for p in singles)
         }
         self._noise: list[float] = []  # the motor-noise stream's next draws, last first
+        #: brick time (ms) the sonar reads have taken so far: NXC's SensorUS costs
+        #: ``sonar_read_ms`` of brick time each call; the Fig. 1 step charges a step's reads as
+        #: program time (:func:`nxtsim.learning.step.program_time_ms`)
+        self.read_time_ms = 0
+        self._us_read_ms = spec.sonar_read_ms
         # each sensor's read by port and Brick method, resolved once (every step reads them)
         self._reads = {
             method: {port: d.read for port, d in world.sensors.by_port.items()
@@ -172,9 +177,12 @@ class SimBrick:
         return read() if read is not None else self._sensor_on(port, "sensor").read()
 
     def sensor_us(self, port: int) -> int:
-        """The ultrasonic sensor: integer cm, ``US_NO_ECHO`` (255) when there is no echo."""
+        """The ultrasonic sensor: integer cm, ``US_NO_ECHO`` (255) when there is no echo. Each
+        read adds ``sonar_read_ms`` to :attr:`read_time_ms` (the brick time SensorUS takes)."""
         read = self._reads["sensor_us"].get(port) if type(port) is int else None
-        return read() if read is not None else self._sensor_on(port, "sensor_us").read()
+        value = read() if read is not None else self._sensor_on(port, "sensor_us").read()
+        self.read_time_ms += self._us_read_ms
+        return value
 
     def _sensor_on(self, port: int, method: str) -> Sensor:
         device = self._world.sensors.get(port) if isinstance(port, int) else None

@@ -36,9 +36,10 @@ R_ONE_BUMPER = -0.2  # one bumper collides
 R_BOTH_BUMPERS = -0.7  # both bumpers collide
 FORWARD_THRESHOLD_DEG = 20  # encoder increase in one step that counts as "forward" (deg)
 
-# The NXC loop's own brick time per step, outside Wait(STEP_TIME) (docs/physics.md derives them):
-LOOP_TIME_MS = 10  # display update ~5, step tone started ~1, fixed-point Q update ~4 (ms)
-SENSOR_US_MS = 22  # SensorUS: a 15 ms wait, the I2C request, 15 ms polls: 15-30 ms (ms)
+# The NXC loop's own brick time per step, outside Wait(STEP_TIME) (docs/physics.md derives it):
+# display update ~5, step tone started ~1, fixed-point Q update ~4 (ms; an estimate, 5-20 ms).
+# A sonar read costs its own brick time on top, charged per read (RobotSpec.sonar_read_ms, 22 ms).
+LOOP_TIME_MS = 10
 
 
 def bumpers(brick):
