@@ -21,16 +21,32 @@ from dataclasses import dataclass
 
 __all__ = ["Case", "CASES", "run_case", "run_case_batch", "reproduce", "format_report"]
 
+#: robot overrides: one dict for every run of a batch, or one dict per run
+Robots = dict | Sequence[dict]
+
 STUCK_CM = 0.5  # a step that moves the axle less than this ...
 STUCK_DEG = 2.0  # ... and turns less than this is a step stuck without moving
 
 
 @dataclass(frozen=True)
 class Case:
+    """One of the paper's experiments: the task, arena and steps, the paper's words, and what a run
+    is counted on: ``"policy"`` (its final policy matches the task's table) or ``"clockwise"``
+    (its net signed turning is below zero); ``key`` names it in ``--json`` and the ranking."""
+
     task: str
     arena: str
     steps: int
     paper: str
+    key: str = ""
+    expected: str = ""
+    outcome: str = "policy"
+
+    def succeeded(self, result: dict) -> bool:
+        """Whether one run's figures (:func:`run_case`) count as this experiment's outcome."""
+        if self.outcome == "clockwise":
+            return result["net_turn_deg"] < 0
+        return bool(result["match"])
 
 
 CASES = [
@@ -39,16 +55,34 @@ CASES = [
         "A",
         2000,
         "Table 5 learned on the robot (2000 steps); about a third of wander-2's 531 steps",
+        "table5",
+        "Table 5",
     ),
-    Case("wander-2", "A", 2000, "Table 6 learned in 531 steps on average (128 to 1154)"),
     Case(
-        "wander-3", "A", 2000, "no single policy; most runs circle clockwise (robot drifts right)"
+        "wander-2",
+        "A",
+        2000,
+        "Table 6 learned in 531 steps on average (128 to 1154)",
+        "table6",
+        "Table 6",
+    ),
+    Case(
+        "wander-3",
+        "A",
+        2000,
+        "no single policy; most runs circle clockwise (robot drifts right)",
+        "clockwise_A",
+        "clockwise",
+        "clockwise",
     ),
     Case(
         "wander-3",
         "C",
         2000,
         "no single policy; most runs circle clockwise; C learns better than A",
+        "clockwise_C",
+        "clockwise",
+        "clockwise",
     ),
 ]
 
@@ -100,15 +134,17 @@ def run_case(args: tuple[str, str, int, int] | tuple[str, str, int, int, dict]) 
     return _figures(task, arena, seed, result.summary, motion)
 
 
-def run_case_batch(args: tuple[str, str, int, Sequence[int], dict]) -> list[dict]:
-    """The runs of one case over ``seeds`` as one batch; the figures of :func:`run_case` each."""
+def run_case_batch(args: tuple[str, str, int, Sequence[int], Robots]) -> list[dict]:
+    """The runs of one case over ``seeds`` as one batch; the figures of :func:`run_case` each.
+    The robot overrides are one dict for every run, or one dict per seed (``reproduce --vary``)."""
     task, arena, steps, seeds, robot = args
     from nxtsim.runner.batch import run_batch
     from nxtsim.runner.run import RunOptions
     from nxtsim.runner.setup import build_simulation
 
+    robots = [robot] * len(seeds) if isinstance(robot, dict) else list(robot)
     options = [RunOptions(controller=task, arena=arena, steps=steps, seed=seed,
-                          robot=dict(robot)) for seed in seeds]  # fmt: skip
+                          robot=dict(r)) for seed, r in zip(seeds, robots, strict=True)]  # fmt: skip
     sims = [build_simulation(o) for o in options]
     motions = [_Motion(sim.robot_pose()) for sim in sims]
     runs = run_batch(options, on_step=lambda st: motions[st.index].step(st.sim.robot_pose()),
@@ -123,26 +159,34 @@ def reproduce(
     progress: bool = False,
     robot: dict | None = None,
     first_seed: int = 0,
+    robots: dict[int, dict] | None = None,
 ) -> list[dict]:
     """Every case over ``seeds`` seeds from ``first_seed``, on the default robot or ``robot``'s
-    overrides."""
+    overrides; ``robots`` maps a seed to that run's own overrides on top (``--vary``)."""
     workers = workers or os.cpu_count() or 1
     seed_list = list(range(first_seed, first_seed + seeds))
     chunks = [seed_list[k::workers] for k in range(min(workers, seeds))]  # one batch per worker
-    jobs = [(c.task, c.arena, c.steps, chunk, robot or {}) for c in CASES for chunk in chunks]
+    base = robot or {}
+    per_seed = {seed: {**base, **(robots or {}).get(seed, {})} for seed in seed_list}
+    jobs = [(c.task, c.arena, c.steps, chunk, [per_seed[s] for s in chunk] if robots else base)
+            for c in CASES for chunk in chunks]  # fmt: skip
     if workers == 1:
-        batches = [run_case_batch(j) for j in jobs]
+        it = map(run_case_batch, jobs)
+        batches = list(_progress(it, len(jobs)) if progress else it)
     else:
         with ProcessPoolExecutor(workers) as pool:
             it = pool.map(run_case_batch, jobs, chunksize=1)
-            if progress:
-                from tqdm import tqdm
-
-                it = tqdm(it, total=len(jobs), unit="batch", desc="reproduce")
-            batches = list(it)
+            batches = list(_progress(it, len(jobs)) if progress else it)
     order = {(c.task, c.arena): i for i, c in enumerate(CASES)}
     results = [r for batch in batches for r in batch]
     return sorted(results, key=lambda r: (order[(r["task"], r["arena"])], r["seed"]))
+
+
+def _progress(it, total: int):
+    """``it`` with a progress bar on stderr (one tick per finished batch of runs)."""
+    from tqdm import tqdm
+
+    return tqdm(it, total=total, unit="batch", desc="reproduce")
 
 
 def _stats(values: list[int]) -> str:
