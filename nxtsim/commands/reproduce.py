@@ -3,7 +3,9 @@
 ``--vary`` gives each run a robot of its own, every estimated parameter drawn from its range
 (:mod:`nxtsim.analysis.vary`), and reports each result as a rate with a 95 % interval and which
 parameters move it (``sensitivity.png`` beside the markdown). ``--json`` prints
-``{"experiments": [...], "sensitivity": [...], "runs": [...]}`` instead of the markdown.
+``{"experiments": [...], "sensitivity": [...], "runs": [...]}`` instead of the markdown;
+``--claims`` adds wander-3's drift ablation and "C learns better than A"
+(:mod:`nxtsim.analysis.claims`).
 """
 
 from __future__ import annotations
@@ -39,6 +41,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="give each run its own robot: every estimated parameter (docs/physics.md) drawn from "
         "its range; rates with 95 %% intervals, a sensitivity ranking and sensitivity.png",
     )
+    p.add_argument(
+        "--claims",
+        action="store_true",
+        help="also measure wander-3's claims (paper 5.2.4): the clockwise share with the drift "
+        "removed and mirrored, and whether C learns better than A (greedy reward per step)",
+    )
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
 
 
@@ -67,6 +75,12 @@ def run(args: argparse.Namespace) -> int:
         first_seed=args.first_seed, robots=robots,
     )  # fmt: skip
     report, figures = _report(args, results, robots)
+    if args.claims:
+        from nxtsim.analysis.claims import format_claims, measure_claims
+
+        per_seed = {s: {**robot, **(robots or {}).get(s, {})} for s in seed_list}
+        figures["claims"] = measure_claims(results, per_seed, args.workers)
+        report += format_claims(figures["claims"])
     if robot:
         report = f"Robot overrides: {robot}\n\n" + report
     Path(args.out).write_text(report, encoding="utf-8")
