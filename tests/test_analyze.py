@@ -15,6 +15,7 @@ def _json(capsys, argv):
     return json.loads(capsys.readouterr().out)
 
 
+@pytest.mark.slow
 def test_overflow_json_equals_table4_and_flags_099(capsys):
     out = _json(capsys, ["analyze", "overflow", "--json"])
     rows = {r["gamma"]: r for r in out["rows"]}
@@ -34,6 +35,7 @@ def test_overflow_json_equals_table4_and_flags_099(capsys):
     assert 0.95 <= by_fp[10000] < 0.99
 
 
+@pytest.mark.slow
 def test_overflow_other_widths(capsys):
     out = _json(capsys, ["analyze", "overflow", "--bits", "64", "--json"])
     rows = {r["gamma"]: r for r in out["rows"]}

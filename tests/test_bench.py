@@ -28,6 +28,7 @@ def test_every_physics_figure_has_a_ratio_key():
     }
 
 
+@pytest.mark.slow
 def test_bench_json_reports_the_baseline():
     out = cli("bench", "--json", "--only", "baseline_steps_per_s")
     assert out.returncode == 0, out.stderr
@@ -35,6 +36,7 @@ def test_bench_json_reports_the_baseline():
     assert figures["baseline_steps_per_s"] > 0
 
 
+@pytest.mark.slow
 def test_the_start_up_figure_times_whole_processes_against_the_minimal_script(tmp_path):
     from nxtsim.benchmarks.minimal_wander import main as minimal
     from nxtsim.benchmarks.startup_bench import startup_times

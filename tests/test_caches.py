@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import nxtsim
 
 PACKAGE = Path(nxtsim.__file__).parent
@@ -30,6 +32,7 @@ def test_numba_caches_in_the_user_cache_folder_not_in_the_package(tmp_path):
     assert done.stdout.split() == [expected, expected]
 
 
+@pytest.mark.slow
 def test_a_batch_writes_its_compiled_code_there(tmp_path):
     before = set(PACKAGE.rglob("*.nbi"))
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}

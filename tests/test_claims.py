@@ -38,6 +38,7 @@ def test_a_greedy_evaluation_is_a_deterministic_reward_per_step():
     assert EVAL_STEPS >= 100
 
 
+@pytest.mark.slow
 def test_cli_claims_json_counts_the_runs(tmp_path):
     proc = cli("reproduce", "--claims", "--seeds", "2", "--workers", "2", "--json",
                "--out", str(tmp_path / "r.md"), timeout=600)  # fmt: skip

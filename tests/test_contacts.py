@@ -27,6 +27,7 @@ def test_wilson_interval_closed_forms():
     assert wilson_interval(0, 0) == (0.0, 1.0)
 
 
+@pytest.mark.slow
 def test_contact_study_command_json_and_gallery(tmp_path):
     png = tmp_path / "contacts.png"
     done = cli("analyze", "contacts", "wander-1", "--steps", "3000", "--json", "--png", str(png))

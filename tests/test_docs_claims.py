@@ -6,6 +6,7 @@ import re
 import shlex
 from pathlib import Path
 
+import pytest
 from helpers import cli
 
 from nxtsim.commands.bench import FIGURES
@@ -26,6 +27,7 @@ def test_the_set_up_is_two_commands_that_make_a_venv_and_ci_runs_the_second():
     assert blocks[1].strip() in ci  # CI runs the README's test command as printed
 
 
+@pytest.mark.slow
 def test_the_readme_table_6_command_learns_table_6(tmp_path):
     line = next(
         x for x in README.splitlines() if x.startswith("nxtsim run wander-2") and "Table 6" in x

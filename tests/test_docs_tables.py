@@ -15,6 +15,8 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 
@@ -68,6 +70,7 @@ def test_a_figure_edited_by_hand_is_caught():
     assert generated_blocks(edited)["optimal-policies"][0] != render("optimal-policies", data)
 
 
+@pytest.mark.slow
 def test_the_commands_still_give_the_stored_figures(tmp_path):
     again = json.loads(json.dumps(compute(REDUCED, tmp_path)))
     assert again == stored()["reduced"], f"the commands' figures changed; {RERUN}"

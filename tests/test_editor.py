@@ -195,6 +195,7 @@ def test_select_rotate_resize_delete(editor):
     ed.render()
 
 
+@pytest.mark.slow
 def test_new_arena_and_test_drive(tmp_path):
     ed = Editor(Arena.box(150, 100), pygame.Surface(SIZE), path=tmp_path / "new.toml")
     ed.handle_event(key(pygame.K_b, "b"))

@@ -172,6 +172,7 @@ def test_a_second_tcp_client_is_told_busy_and_a_reconnect_right_after_close_work
     assert s.refused == 1
 
 
+@pytest.mark.slow
 def test_a_client_that_never_reads_is_dropped_and_the_next_one_served(server) -> None:
     logged: list[str] = []
     s = server(stall_timeout_s=0.5, log=logged.append)
@@ -229,6 +230,7 @@ def test_bad_options_are_clear_errors() -> None:
         serve(place=(float("nan"), 30.0, 90.0))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("flags", "says"),
     [

@@ -232,6 +232,7 @@ def worker():
     w.close()
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
           HealthCheck.too_slow])  # fmt: skip
 @given(case=CASES)
@@ -242,6 +243,7 @@ def test_every_input_is_a_clean_error_or_a_run_inside_the_enclosure(worker, case
         assert answer["status"] == 2 and "error:" in answer["message"]
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
           HealthCheck.too_slow])  # fmt: skip
 @given(arena=arena_texts(), task=st.sampled_from(["wander-1", "bumper_demo", "line_follow"]))

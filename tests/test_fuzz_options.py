@@ -31,6 +31,7 @@ def _refused(r: subprocess.CompletedProcess, *words: str) -> None:
         assert w in line[0], (w, line[0])
 
 
+@pytest.mark.slow
 # ---------------------------------------------------------------- 1. analyze overflow/precision
 @pytest.mark.parametrize(
     "args,flag",
@@ -73,6 +74,7 @@ def test_analyze_overflow_still_studies_a_large_or_small_reward(r_max):
     assert row["q_max"] == pytest.approx(10.0, rel=1e-6)
 
 
+@pytest.mark.slow
 # ---------------------------------------------------------------- 2. model sizes
 @pytest.mark.parametrize(
     "args,flag",
@@ -95,6 +97,7 @@ def test_model_refuses_a_device_instead_of_a_steps_file(tmp_path):
     _refused(r, "/dev/zero", "regular file")
 
 
+@pytest.mark.slow
 # ---------------------------------------------------------------- 3. brick programs: bounds
 @pytest.mark.parametrize(
     "args,flag",
@@ -121,6 +124,7 @@ def test_program_run_refuses_unbounded_limits(tmp_path, args, flag):
     _refused(r, flag)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args,status,said",
     [
@@ -159,6 +163,7 @@ def _model_file(tmp_path: Path) -> Path:
     return m.save(tmp_path / "m.npz")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args,words",
     [
@@ -258,6 +263,7 @@ def test_view_of_a_program_writes_its_out_folder(tmp_path):
     assert str(out) in r.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signame", ["SIGTERM", "SIGINT"])
 @pytest.mark.parametrize("phase", ["running", "finished"])
 def test_killed_viewer_says_where_the_run_folder_is(tmp_path, signame, phase):
@@ -281,6 +287,7 @@ def test_killed_viewer_says_where_the_run_folder_is(tmp_path, signame, phase):
         assert "--resume" in e and proc.returncode == 130
 
 
+@pytest.mark.slow
 def test_killed_program_viewer_says_where_the_run_folder_is(tmp_path):
     out = tmp_path / "v"
     proc = subprocess.Popen(

@@ -264,6 +264,7 @@ LIFECYCLE = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(LIFECYCLE))
 def test_setup_finish_and_init_errors_are_reported_and_the_run_is_not_complete(
     tmp_path, capsys, case
@@ -351,6 +352,7 @@ def test_ctrl_c_stops_a_running_task_and_resume_continues(tmp_path):
     assert 0 < ck["step"] < 50000 and len(steps.read_text().splitlines()) == ck["step"] + 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "method,block,signame",
     [
@@ -378,6 +380,7 @@ def test_one_signal_stops_a_task_that_never_returns(tmp_path, method, block, sig
     assert len((out / "steps.csv").read_text().splitlines()) == ck["step"] + 1
 
 
+@pytest.mark.slow
 def test_a_second_ctrl_c_ends_the_process_at_once(tmp_path):
     """A task that swallows the first Ctrl-C's KeyboardInterrupt still ends on the second."""
     swallow = (

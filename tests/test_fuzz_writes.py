@@ -65,6 +65,7 @@ def made(tmp_path_factory) -> dict[str, Path]:
 # --- 1. a refused --exploit writes nothing -------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("exploit", ["/dev/zero", "/nonexistent", "garbage", "zero-link"])
 @pytest.mark.parametrize("out", ["new", "only-run-json"])
 def test_refused_exploit_writes_nothing(tmp_path, made, exploit, out):
@@ -102,6 +103,7 @@ def _fill(folder: Path, content: str, made: dict[str, Path]) -> None:
         (folder / "notes.txt").write_text("mine\n")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("content", ["a run", "a brick program's run", "notes"])
 @pytest.mark.parametrize("command", ["collect", "run"])
 def test_a_folder_holding_files_is_refused(tmp_path, made, command, content):
@@ -123,6 +125,7 @@ def test_a_folder_holding_files_is_refused(tmp_path, made, command, content):
 # --- 3. a model's --out must end in .npz ---------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["notes.txt", "DIR", "model"])
 @pytest.mark.parametrize("command", ["collect", "model"])
 def test_model_out_must_end_in_npz(tmp_path, made, command, name):
@@ -162,6 +165,7 @@ def _old_and_argv(tmp_path: Path, made: dict[str, Path], command: str):
     return old, argv, fsize
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["model", "calibrate", "reproduce", "replay", "view"])
 def test_a_write_that_fails_leaves_the_old_file(tmp_path, made, command):
     """RLIMIT_FSIZE (see the module docstring): the new file cannot be written past a few KB."""
@@ -200,6 +204,7 @@ def test_a_sweep_that_cannot_write_is_one_line(tmp_path, made):
 COMMANDS = ["model", "collect", "calibrate", "reproduce", "replay", "view"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", COMMANDS)
 def test_an_output_linked_to_a_device_is_refused(tmp_path, made, command):
     """Real /dev/full: the output is a symbolic link to it. Nothing may be written there, nor

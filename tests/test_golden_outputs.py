@@ -90,6 +90,7 @@ def _check(golden: dict, name: str, digests: dict[str, str]) -> None:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(RUNS))
 def test_a_run_writes_the_recorded_files(name, golden, tmp_path):
     out = tmp_path / "run"
@@ -108,6 +109,7 @@ def test_a_batch_gives_the_recorded_rows_and_summaries(golden):
                                       "summaries": _sha(summaries.encode())})  # fmt: skip
 
 
+@pytest.mark.slow
 def test_reproduce_prints_the_recorded_report(golden):
     report = format_report(reproduce(seeds=2, workers=1, first_seed=3), 2, 3)
     _check(golden, "reproduce 2 seeds", {"report": _sha(report.encode())})

@@ -111,6 +111,7 @@ def test_set_battery_refuses_what_the_robot_file_refuses():
         sim.set_battery(math.nan)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("option", ["--arena", "--robot"])
 def test_devices_pipes_and_folders_are_refused_before_reading(tmp_path, option):
     fifo = tmp_path / "fifo"
@@ -153,6 +154,7 @@ def test_built_in_arena_names_win_over_files_in_the_working_folder(tmp_path):
     assert proc.stdout.strip() == "(70.0, 70.0) (300.0, 300.0)", proc.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", [["arenas"], ["controllers"], ["run", "--steps", "3"]])
 def test_a_closed_output_pipe_ends_quietly(command, tmp_path):
     proc = subprocess.Popen(

@@ -7,6 +7,8 @@ import ast
 import re
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "nxtsim"
 #: the layers of docs/design.md, lowest first; a layer may import itself and the ones before it
@@ -30,6 +32,7 @@ def _imported_layers(path: Path) -> set[str]:
     return found
 
 
+@pytest.mark.slow
 def test_no_import_climbs_back_up_a_layer():
     wrong = []
     for path in sorted(PACKAGE.rglob("*.py")):

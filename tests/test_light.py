@@ -135,6 +135,7 @@ BAD_FLOORS = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("change,field,what", BAD_FLOORS)
 def test_a_bad_floor_table_gets_one_clear_error(tmp_path, change, field, what):
     key = change.split(" =")[0]

@@ -173,6 +173,7 @@ def test_collect_builds_a_model_from_random_steps(tmp_path, capsys):
     assert np.array_equal(again.counts, m.counts)
 
 
+@pytest.mark.slow
 def test_collected_wander1_model_solves_to_table5(tmp_path):
     """Issue 4: a model from 20,000 random steps of wander-1 in arena A solves to Table 5."""
     from nxtsim.analysis.collect import collect_model

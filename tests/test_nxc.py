@@ -77,6 +77,7 @@ def instructions(rxe: Path) -> tuple[set[str], set[str]]:
     return ops, syscalls
 
 
+@pytest.mark.slow
 # ----------------------------------------------------------------------------- no VM needed
 @needs_nbc
 @pytest.mark.parametrize("name", PROGRAMS)
@@ -152,6 +153,7 @@ def wander1_run(tmp_path_factory):
     return brick / "wander1.log", read_steps(brick / "wander1.txt")
 
 
+@pytest.mark.slow
 @needs_vm
 def test_replay_through_the_python_learner_gives_the_same_q_bit_for_bit(wander1_run):
     log_path, rows = wander1_run
@@ -169,6 +171,7 @@ def test_replay_through_the_python_learner_gives_the_same_q_bit_for_bit(wander1_
     np.testing.assert_array_equal(log["Q"], learner.q)  # the decimals are Q_FP / FP exactly
 
 
+@pytest.mark.slow
 @needs_vm
 @pytest.mark.parametrize(("name", "n_states", "n_actions"), [("wander2", 5, 4), ("wander3", 16, 9)])
 def test_sonar_tasks_replay_bit_for_bit(tmp_path, name, n_states, n_actions):
@@ -211,6 +214,7 @@ def test_octave_sources_the_log_the_program_writes(wander1_run):
     assert int(total) == log["STEPS_DONE"]
 
 
+@pytest.mark.slow
 @needs_vm
 def test_exploit_button_stops_learning_and_save_button_ends_the_run(tmp_path):
     brick = run_program("wander1", tmp_path, seed=1, buttons="60:right,90:enter")

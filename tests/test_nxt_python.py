@@ -44,6 +44,7 @@ def pose(nxt: EmulatedNxt, sim: nxtsim.Simulation) -> tuple[float, float, float]
         return sim.robot_pose()
 
 
+@pytest.mark.slow
 def test_battery_motor_tacho_touch_and_ultrasonic(served) -> None:
     sim, nxt, server, brick = served
     mv = brick.get_battery_level()
@@ -94,6 +95,7 @@ def test_battery_motor_tacho_touch_and_ultrasonic(served) -> None:
     assert nxt.counts["LSWRITE"] >= 4 and nxt.counts["SETOUTPUTSTATE"] >= 4
 
 
+@pytest.mark.slow
 def test_ultrasonic_at_the_defaults_of_nxt_python_and_nxtsim_serve() -> None:
     """As a user runs it: ``nxtsim serve --pty``, then nxt-python's Ultrasonic with its defaults
     (it polls LSGETSTATUS 30 times back to back; the brick handles one telegram per 1 ms tick)."""

@@ -35,6 +35,7 @@ def mount(tmp_path):
         subprocess.run(["umount", str(point)], check=True)
 
 
+@pytest.mark.slow
 def test_out_that_cannot_hold_a_run_is_one_line(tmp_path, mount):
     afile = tmp_path / "afile"
     afile.write_text("mine")
@@ -50,6 +51,7 @@ def test_out_that_cannot_hold_a_run_is_one_line(tmp_path, mount):
     assert afile.read_text() == "mine"
 
 
+@pytest.mark.slow
 def test_a_full_disk_leaves_a_resumable_run(tmp_path, mount):
     whole = tmp_path / "whole"
     run_task(RunOptions(steps=1500, out=str(whole)), plots=False)
@@ -66,6 +68,7 @@ def test_a_full_disk_leaves_a_resumable_run(tmp_path, mount):
         assert (out / name).read_bytes() == (whole / name).read_bytes(), name
 
 
+@pytest.mark.slow
 def test_options_given_with_resume_are_refused_not_ignored(tmp_path):
     out = tmp_path / "run"
     assert cli("run", "--steps", "20", "--out", str(out), "--no-plots").returncode == 0

@@ -167,6 +167,7 @@ def test_contact_reading_with_the_mounting(robot, low, high):
     assert low <= b.sensor_us(S4) <= high
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arena_name", ["A", "B", "C"])
 def test_containment_random_commands(arena_name):
     sim = nxtsim.Simulation(arena=arena_name, seed=7)

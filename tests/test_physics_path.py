@@ -28,6 +28,7 @@ def _run(tmp_path, name: str, *args: str, env: dict | None = None) -> subprocess
     )  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["wander-1", "wander-2"])
 def test_both_physics_paths_give_the_same_steps_csv(tmp_path, task):
     runs = {}
@@ -44,6 +45,7 @@ def test_both_physics_paths_give_the_same_steps_csv(tmp_path, task):
     assert any(r["sensor_S2"] == "1" or r["sensor_S3"] == "1" for r in rows)  # walls were hit
 
 
+@pytest.mark.slow
 def test_a_shorter_run_is_the_start_of_a_longer_one(tmp_path):
     for steps in ("150", "300"):
         done = _run(tmp_path, steps, "wander-3", "--steps", steps, "--seed", "5")
@@ -86,6 +88,7 @@ def test_a_run_records_its_path_and_versions(tmp_path):
     assert "numba" not in physics_record()["path"]
 
 
+@pytest.mark.slow
 def test_a_resume_that_replays_differently_names_the_changed_versions(tmp_path):
     done = _run(tmp_path, "run", "--steps", "30")
     assert done.returncode == 0, done.stderr

@@ -20,6 +20,7 @@ def _run(tmp_path, name, plots):
     return {p: (out / p).read_bytes() for p in ("learning.png", "trajectory.png")}
 
 
+@pytest.mark.slow
 def test_the_worker_draws_the_same_pictures_as_the_run(tmp_path, monkeypatch):
     drawn_by = []
     original = plot_worker.PlotWorker.draw

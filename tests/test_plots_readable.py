@@ -55,6 +55,7 @@ def test_cell_text_is_black_on_light_and_white_on_dark_colours():
         assert _contrast(colour, mcolors.to_rgb(text_colour(colour))) >= 4.5
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("field", ["success_rate", "learned_mean"])
 def test_heat_maps_name_the_model_seeds_steps_and_label_the_colour_bar(sweep, field):
     units, rows, _, _ = sweep
@@ -98,6 +99,7 @@ def run_dir(tmp_path_factory):
     return out, result.summary
 
 
+@pytest.mark.slow
 def test_learning_png_shows_the_battery_and_keeps_the_legend_off_the_bins(run_dir):
     out, summary = run_dir
     fig = learning_figure(out / "steps.csv", summary)

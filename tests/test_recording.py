@@ -32,6 +32,7 @@ def run_dir(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_view_records_every_frame_into_the_mp4(tmp_path):
     opts = RunOptions(controller="wander-1", arena="B", steps=60, seed=0, out=str(tmp_path / "r"))
     _, viewer = view_run(opts, record=tmp_path / "v.mp4", window=False, record_every=3, plots=False)
@@ -40,6 +41,7 @@ def test_view_records_every_frame_into_the_mp4(tmp_path):
     assert meta["fps"] == 10 and meta["size"] == (960, 576)
 
 
+@pytest.mark.slow
 def test_replay_cli_reports_the_frames_ffmpeg_finds(run_dir, tmp_path):
     out = tmp_path / "r.mp4"
     proc = cli("replay", str(run_dir), "--record", str(out), "--no-window", "--record-every", "4")
@@ -49,6 +51,7 @@ def test_replay_cli_reports_the_frames_ffmpeg_finds(run_dir, tmp_path):
     assert f"recorded: {out} ({n} frames of 120 steps)" in proc.stdout
 
 
+@pytest.mark.slow
 def test_gif_uses_one_small_palette_a_frame_budget_and_the_width_option(run_dir, tmp_path):
     out = tmp_path / "r.gif"
     proc = cli("replay", str(run_dir), "--record", str(out), "--no-window", "--record-width", "320")

@@ -10,6 +10,7 @@ from helpers import cli
 from nxtsim.analysis.reproduce import CASES, format_report, reproduce, run_case
 
 
+@pytest.mark.slow
 def test_every_case_runs_and_is_reported():
     results = reproduce(seeds=1, workers=1)
     assert [(r["task"], r["arena"]) for r in results] == [(c.task, c.arena) for c in CASES]
@@ -29,6 +30,7 @@ def test_robot_overrides_reach_the_runs():
     assert plain["net_turn_deg"] != late["net_turn_deg"]
 
 
+@pytest.mark.slow
 def test_cli_writes_the_markdown(tmp_path):
     out = tmp_path / "r.md"
     proc = cli("reproduce", "--seeds", "1", "--workers", "2", "--out", str(out), timeout=300)
@@ -87,6 +89,7 @@ def test_spearman_against_scipy_and_the_ranking_order():
     assert ranking[0]["table5"] == pytest.approx(spearman(x, y))
 
 
+@pytest.mark.slow
 def test_vary_json_intervals_match_a_direct_count(tmp_path):
     from nxtsim.analysis.contacts import wilson_interval
 

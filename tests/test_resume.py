@@ -77,6 +77,7 @@ def test_a_torn_last_row_is_repaired(tmp_path, whole):
     assert_same_as(out, whole)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "content, shown",
     [
@@ -118,6 +119,7 @@ def test_a_gap_in_the_log_is_refused(tmp_path):
     assert snapshot(out) == before
 
 
+@pytest.mark.slow
 def test_a_finished_run_says_so_and_steps_extends_it(tmp_path, whole):
     out = tmp_path / "done"
     run_task(RunOptions(steps=200, out=str(out), checkpoint_every=100), plots=False)

@@ -39,6 +39,7 @@ def snapshot(folder) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("checkpoint_every", [1000, 50])
 def test_sigkill_keeps_every_logged_row_and_learns_from_it(device, tmp_path, checkpoint_every):
     """Killed before its first checkpoint (1000) or after some (50): the resumed run keeps every
@@ -97,6 +98,7 @@ def _wander3_learner(tmp_path) -> dict:
     return json.loads((w3 / "checkpoint.json").read_text())["learner"]
 
 
+@pytest.mark.slow
 def test_a_checkpoint_that_does_not_fit_the_run_is_refused(real_run, tmp_path):
     ck_path = real_run / "checkpoint.json"
     good = json.loads(ck_path.read_text())
@@ -133,6 +135,7 @@ def test_a_checkpoint_that_does_not_fit_the_run_is_refused(real_run, tmp_path):
     assert snapshot(real_run) == before
 
 
+@pytest.mark.slow
 def test_a_resumed_real_run_continues_from_its_checkpoint(real_run):
     before = rows(real_run)
     result = run_task(resume=real_run, plots=False)
@@ -141,6 +144,7 @@ def test_a_resumed_real_run_continues_from_its_checkpoint(real_run):
     assert result.learner.step == 120
 
 
+@pytest.mark.slow
 def test_a_serial_run_lists_no_trajectory_it_cannot_draw(device, tmp_path):
     from helpers import cli
 

@@ -19,6 +19,7 @@ def run(tmp_path, name, **kw):
     return run_task(RunOptions(out=str(tmp_path / name), **kw), plots=kw.pop("plots", False))
 
 
+@pytest.mark.slow
 def test_bumper_demo_cli_writes_log_and_trajectory(tmp_path):
     out = tmp_path / "demo"
     proc = cli(
@@ -106,6 +107,7 @@ def test_octave_log_parses_back(tmp_path):
     assert data["GAMMA"] == 0.9 and data["FP"] == 10000
 
 
+@pytest.mark.slow
 def test_resume_equals_uninterrupted(tmp_path):
     whole = run(tmp_path, "whole", controller="wander-1", steps=1500, checkpoint_every=250)
 
@@ -181,6 +183,7 @@ BROKEN = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", sorted(BROKEN))
 def test_broken_controller_messages(tmp_path, kind):
     body, expected = BROKEN[kind]
@@ -202,6 +205,7 @@ def test_broken_controller_messages(tmp_path, kind):
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and expected in proc.stderr
 
 
+@pytest.mark.slow
 def test_default_run_prints_the_papers_table(tmp_path):
     proc = cli("run", "--steps", "300", "--out", str(tmp_path / "d"), timeout=300)
     assert proc.returncode == 0, proc.stderr
@@ -249,6 +253,7 @@ def test_debug_pauses_after_each_step_and_q_saves(tmp_path):
     assert len((out / "steps.csv").read_text().splitlines()) == 4
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signame,shown", [("SIGTERM", "SIGTERM"), ("SIGINT", "Ctrl-C")])
 def test_signal_saves_and_resume_completes(tmp_path, signame, shown):
     """SIGTERM or Ctrl-C stops the run at the end of a step, with its checkpoint; resume ends it."""
@@ -310,6 +315,7 @@ def test_octave_itself_reads_the_data_file(tmp_path):
     assert lines[2].split() == ["5", "4", "5"] and int(lines[3]) == 300
 
 
+@pytest.mark.slow
 def test_policy_reached_and_learned_steps_agree_with_the_log(tmp_path):
     from nxtsim.learning.policy import policy_matches
     from nxtsim.runner.steps_csv import parse_policy, read_columns

@@ -16,6 +16,7 @@ def files_line(stdout: str, out) -> list[str]:
     return m.group(1).split(", ")
 
 
+@pytest.mark.slow
 def test_files_line_lists_exactly_the_files_written(tmp_path):
     for extra, name in (([], "plots"), (["--no-plots"], "noplots")):
         out = tmp_path / name
@@ -28,6 +29,7 @@ def test_files_line_lists_exactly_the_files_written(tmp_path):
         assert pictures == ([] if extra else ["learning.png", "trajectory.png"])
 
 
+@pytest.mark.slow
 def test_exploit_says_it_is_an_exploitation_run_and_shows_its_reward(tmp_path):
     learned = tmp_path / "learned"
     assert cli("run", "--steps", "300", "--out", str(learned), "--no-plots").returncode == 0
@@ -44,6 +46,7 @@ def test_exploit_says_it_is_an_exploitation_run_and_shows_its_reward(tmp_path):
     assert float(shown.group(2)) == round(sum(rewards) / 200, 3)
 
 
+@pytest.mark.slow
 def test_a_battery_below_the_motors_stall_voltage_is_warned_and_the_robot_stands(tmp_path):
     """A deadband of 4.5 V at wander-1's 80 % power needs (4.5 + 0.06) / 0.8 = 5.7 V: at 5 V the
     wheels never turn (the encoders stay 0), and the run says so; at 9.4 V nothing is said."""
@@ -66,6 +69,7 @@ def test_a_battery_below_the_motors_stall_voltage_is_warned_and_the_robot_stands
     assert moved["motor_stall_at_step"] is None and moved["battery_min_v"] > 5.7
 
 
+@pytest.mark.slow
 def test_the_readmes_first_session_is_what_nxtsim_run_prints(tmp_path):
     """README.md's "A first session" block, but for the speed and the folder's time stamp."""
     from pathlib import Path

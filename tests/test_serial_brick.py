@@ -163,6 +163,7 @@ def test_steps_are_paced_by_deadline_and_counted(served) -> None:
     json.dumps(st)  # the run loop writes it as JSON
 
 
+@pytest.mark.slow
 def test_slow_link_warns_that_commands_exceed_the_step(served) -> None:
     s = served(latency_ms=30.0, time_scale=1.0)
     with s.brick(time_scale=1.0, prefetch=False, timeout=1.0) as b:
@@ -172,6 +173,7 @@ def test_slow_link_warns_that_commands_exceed_the_step(served) -> None:
     assert any("more than the 100 ms step" in w for w in s.warnings)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("fault", "counter"),
     [
@@ -263,6 +265,7 @@ def test_bad_fault_spec_is_a_clear_error() -> None:
     assert parse_fault("delay:3").value == 2500.0
 
 
+@pytest.mark.slow
 def test_link_loss_mid_run_checkpoints_and_resume_continues(served, tmp_path) -> None:
     from nxtsim.runner.run import RunOptions, run_task
 
@@ -329,6 +332,7 @@ def _serial_run(served, tmp_path, controller: str, steps: int, seed: int, name: 
     )
 
 
+@pytest.mark.slow
 def test_over_serial_the_robot_sees_the_world_the_simulation_shows(served, tmp_path) -> None:
     """Random actions (the off-line model's data collection) on the Simulation and over
     SerialBrick -> pty -> emulated brick at 20 x: the world they meet (rewards, time free of
@@ -359,6 +363,7 @@ def test_over_serial_the_robot_sees_the_world_the_simulation_shows(served, tmp_p
     assert serial["forward_ok"] > 0.5  # forward in s1 mostly pays: the link does not blur it
 
 
+@pytest.mark.slow
 def test_wander1_learns_over_serial_and_reports_the_link(served, tmp_path) -> None:
     """wander-1 learns over the link: it completes, summary.json carries the link's per-step
     commands and latency, and the learner's Q moved. (Whether it learns the same policy as on the
@@ -406,6 +411,7 @@ def test_nxtsim_serve_prints_its_device_first_and_serves(tmp_path) -> None:
     assert proc.returncode == 0, proc.stderr.read()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fault", ["drop:2", "delay:4:250"])
 def test_stale_replies_are_never_taken_as_answers_to_a_retry(served, fault: str) -> None:
     """Over a lossy link a reply that comes after its timeout must not answer the retried request:
@@ -424,6 +430,7 @@ def test_stale_replies_are_never_taken_as_answers_to_a_retry(served, fault: str)
         assert st["stale_replies"] > 0  # the late replies were seen, counted and dropped
 
 
+@pytest.mark.slow
 def test_the_help_and_the_docs_agree_on_what_a_link_can_be(tmp_path) -> None:
     import subprocess
     import sys

@@ -38,6 +38,7 @@ def test_parse_values():
         make_units("model", alphas=[0.1], gammas=[1.0], epsilons=[0.3], seeds=1, steps=1)
 
 
+@pytest.mark.slow
 def test_executors_give_identical_results(model_path, tmp_path):
     from distributed import Client, LocalCluster
 
@@ -82,6 +83,7 @@ def test_restart_skips_finished_units(model_path, tmp_path):
     assert rows == run_sweep(units, tmp_path / "fresh", plots=False)
 
 
+@pytest.mark.slow
 def test_sweep_command_writes_csv_and_pngs(model_path, tmp_path, capsys):
     out = tmp_path / "cli"
     rc = main(["sweep", model_path, "--alpha", "0.02,0.05", "--gamma", "0.8:0.9:2", "--seeds", "8",

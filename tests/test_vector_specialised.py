@@ -4,6 +4,7 @@ bit for bit, and its divisions by a multiplier equal the true divisions."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -26,6 +27,7 @@ FIELDS = ("q_raw", "v_raw", "policy", "exploration_counts", "overflow_count", "r
           "learned_at", "final_match", "curve_steps", "curve_match", "curve_reward")  # fmt: skip
 
 
+@pytest.mark.slow
 @settings(max_examples=2000, deadline=None)
 @given(U32, DIVISORS)
 def test_division_by_multiplier_is_exact(n, d):
@@ -33,6 +35,7 @@ def test_division_by_multiplier_is_exact(n, d):
     assert 0 < c < 2**64 and (n * c) >> 64 == n // d
 
 
+@pytest.mark.slow
 @settings(max_examples=1000)
 @given(st.integers(2, 2**32), st.integers(1, 2**31))
 def test_division_by_multiplier_is_exact_next_to_multiples(d, k):
@@ -49,6 +52,7 @@ def test_no_multiplier_where_none_is_exact():
 I32 = st.integers(-(2**31), 2**31 - 1)
 
 
+@pytest.mark.slow
 @settings(max_examples=500, deadline=None)  # the first call compiles
 @given(I32, I32, I32, st.integers(0, 10000), st.integers(0, 10000), st.sampled_from([8, 16, 32]),
        st.sampled_from([10000, 1000, 2, 4096, 99991]))  # fmt: skip
@@ -105,6 +109,7 @@ def test_specialised_loop_counts_overflows_as_the_scalar_learner():
         assert np.array_equal(res.q_raw[n], ln.q_raw) and np.array_equal(res.policy[n], ln.policy)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(st.integers(1, 9), st.integers(1, 4), st.integers(0, 10**6),
        st.lists(st.integers(0, 2**53 - 1), max_size=40))  # fmt: skip

@@ -30,6 +30,7 @@ def test_every_checked_in_program_loads():
         Dataspace(prog)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("nbc") is None, reason="nbc is not installed")
 @pytest.mark.parametrize("name", PROGRAMS)
 def test_checked_in_rxe_is_what_nbc_compiles(name, tmp_path):

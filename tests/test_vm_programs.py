@@ -129,6 +129,7 @@ def _trace_rows(folder):
         ]
 
 
+@pytest.mark.slow
 def test_same_seed_same_trace(tmp_path):
     for k in (1, 2):
         run_program(NXC / "devices.rxe", out=tmp_path / str(k), buttons="1:enter", seed=5,
@@ -136,6 +137,7 @@ def test_same_seed_same_trace(tmp_path):
     assert (tmp_path / "1/trace.csv").read_bytes() == (tmp_path / "2/trace.csv").read_bytes()
 
 
+@pytest.mark.slow
 def test_cpu_time_model_counts_instructions():
     sim = nxtsim.Simulation(arena="A", seed=0)
     for ips in (120_000, 60_000):

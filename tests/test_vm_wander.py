@@ -17,6 +17,7 @@ def _octave_scalar(log: str, name: str) -> float:
     return float(re.search(rf"^{name} = ([-0-9.]+);", log, re.M).group(1))
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not WANDER1.is_file(), reason="nxc/wander1.rxe is not in this checkout")
 def test_nxc_wander1_q_table_equals_the_python_replay(tmp_path):
     r = run_program(WANDER1, out=tmp_path, seed=4, time_limit_s=900, plots=False)

@@ -251,7 +251,10 @@ class World:
         t, end, physics_ms = self.time_ms, self.time_ms + ms, self._physics_ms
         durations, substeps = [], []  # each motor tick's ms, and the substeps that end in it
         while t < end - 1e-9:
-            dt = min(tick_ms - t % tick_ms, end - t)
+            # to the next tick boundary; one closer than 1e-9 of a tick is taken as reached (a
+            # float remainder there would give a tick too short to move the clock: no end)
+            boundary = (math.floor(t / tick_ms + 1e-9) + 1) * tick_ms
+            dt = min(boundary - t, end - t)
             t += dt
             n = int((t - physics_ms) / substep_ms + 1e-9)
             physics_ms += n * substep_ms
