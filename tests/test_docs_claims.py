@@ -47,3 +47,13 @@ def test_every_bench_key_the_docs_name_exists():
 
 def test_the_readme_says_that_a_controller_file_is_code_that_runs():
     assert "A controller file (`nxtsim run my_task.py`) is Python code, and it runs" in README
+
+
+@pytest.mark.slow
+def test_the_seed_the_first_session_names_learns_table_5(tmp_path):
+    match = re.search(r"learns Table 5 on the course robot as built \(`nxtsim run --seed (\d+)`\s+does\)",
+                      README)  # fmt: skip
+    assert match, "the README's first session names a seed that learns Table 5"
+    proc = cli("run", "--seed", match.group(1), "--no-plots", "--out", str(tmp_path / "run"))
+    assert proc.returncode == 0, proc.stderr
+    assert "expected policy: matched" in proc.stdout, proc.stdout
