@@ -44,10 +44,12 @@ def startup_times(rounds: int = 5) -> dict[str, float]:
         for k in range(rounds + 1):  # the first round warms the disk cache and is not counted
             times = {
                 "minimal_script_s": _timed([py, str(MINIMAL), f"{tmp}/minimal-{k}.csv"]),
-                "default_run_s": _timed([py, "-m", "nxtsim", "run", "--no-plots",
-                                         "--out", f"{tmp}/run-{k}"]),  # fmt: skip
-                "default_run_plots_s": _timed([py, "-m", "nxtsim", "run",
-                                               "--out", f"{tmp}/plots-{k}"]),  # fmt: skip
+                "default_run_s": _timed(
+                    [py, "-m", "nxtsim", "run", "--no-plots", "--out", f"{tmp}/run-{k}"]
+                ),  # fmt: skip
+                "default_run_plots_s": _timed(
+                    [py, "-m", "nxtsim", "run", "--out", f"{tmp}/plots-{k}"]
+                ),  # fmt: skip
                 "startup_s": _timed([py, "-m", "nxtsim", "--help"]),
             }
             if k:

@@ -35,9 +35,7 @@ def _viewed(opts_kw: dict, out: str) -> tuple[float, int]:
     surface = pygame.display.set_mode(WINDOW_SIZE)
     try:
         sim = build_simulation(opts)
-        viewer = LiveViewer(
-            sim, load_task(opts.controller), surface, speed=math.inf, window=True
-        )
+        viewer = LiveViewer(sim, load_task(opts.controller), surface, speed=math.inf, window=True)
         result = run_task(opts, sim=sim, on_step=viewer.on_step, plots=False)
     finally:
         pygame.display.quit()

@@ -50,4 +50,5 @@ def test_the_start_up_figure_times_whole_processes_against_the_minimal_script(tm
                             "default_run_plots_over_minimal"}  # fmt: skip
     assert figures["default_run_plots_s"] > figures["startup_s"] > 0
     assert figures["default_run_over_minimal"] == pytest.approx(
-        figures["default_run_s"] / figures["minimal_script_s"])
+        figures["default_run_s"] / figures["minimal_script_s"]
+    )

@@ -41,7 +41,9 @@ def test_a_motor_tick_near_the_step_runs(tmp_path):
     assert done.returncode == 0, done.stderr
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(values=st.dictionaries(st.sampled_from(sorted(FIELD_RANGES)), st.floats(0, 1), min_size=3,
                               max_size=8))  # fmt: skip
 def test_random_fields_inside_their_ranges_run_or_are_refused(tmp_path_factory, values):

@@ -34,11 +34,19 @@ RUNS = {
     "wander-1 seed 0": {"controller": "wander-1", "seed": 0},
     "wander-1 seed 7 float": {"controller": "wander-1", "seed": 7, "arithmetic": "float"},
     "wander-2 seed 1": {"controller": "wander-2", "seed": 1},
-    "wander-2 seed 5 sarsa B": {"controller": "wander-2", "seed": 5, "algorithm": "sarsa",
-                                "arena": "B"},  # fmt: skip
+    "wander-2 seed 5 sarsa B": {
+        "controller": "wander-2",
+        "seed": 5,
+        "algorithm": "sarsa",
+        "arena": "B",
+    },  # fmt: skip
     "wander-3 seed 0": {"controller": "wander-3", "seed": 0},
-    "wander-3 seed 9 C inverse-visits": {"controller": "wander-3", "seed": 9, "arena": "C",
-                                         "alpha_schedule": "inverse-visits"},  # fmt: skip
+    "wander-3 seed 9 C inverse-visits": {
+        "controller": "wander-3",
+        "seed": 9,
+        "arena": "C",
+        "alpha_schedule": "inverse-visits",
+    },  # fmt: skip
 }
 
 
@@ -95,7 +103,12 @@ def _check(golden: dict, name: str, digests: dict[str, str]) -> None:
 def test_a_run_writes_the_recorded_files(name, golden, tmp_path):
     out = tmp_path / "run"
     run_task(RunOptions(steps=STEPS, out=str(out), **RUNS[name]), plots=False)
-    files = ["steps.csv", "summary.json", "checkpoint.json", *sorted(p.name for p in out.glob("*.log"))]
+    files = [
+        "steps.csv",
+        "summary.json",
+        "checkpoint.json",
+        *sorted(p.name for p in out.glob("*.log")),
+    ]
     assert len(files) == 4, files
     _check(golden, name, {f: _sha((out / f).read_bytes()) for f in files})
 

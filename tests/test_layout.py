@@ -41,7 +41,9 @@ def test_no_import_climbs_back_up_a_layer():
             continue
         assert layer in LAYERS, f"{path}: layer {layer!r} is not in docs/design.md's layer table"
         allowed = set(LAYERS[: LAYERS.index(layer) + 1])
-        wrong += [f"{path.relative_to(ROOT)} imports {d}" for d in _imported_layers(path) - allowed - TOP]
+        wrong += [
+            f"{path.relative_to(ROOT)} imports {d}" for d in _imported_layers(path) - allowed - TOP
+        ]
     assert not wrong, wrong
 
 

@@ -157,7 +157,9 @@ def test_a_bad_floor_table_gets_one_clear_error(tmp_path, change, field, what):
 
 
 def test_floor_needs_exactly_one_shape():
-    both = FLOORED.replace("polygon = [[10, 10]", "polyline = [[0, 0], [1, 1]]\npolygon = [[10, 10]")
+    both = FLOORED.replace(
+        "polygon = [[10, 10]", "polyline = [[0, 0], [1, 1]]\npolygon = [[10, 10]"
+    )
     with pytest.raises(ArenaError, match=r"'floor\[0\]'.*exactly one of polygon"):
         Arena.from_toml(both, "both.toml")
     no_width = FLOORED.replace("width_cm = 2.0\n", "")
@@ -168,7 +170,9 @@ def test_floor_needs_exactly_one_shape():
 # ---------------------------------------------------------------------------- line follower
 def test_line_follower_stays_on_the_tape(tmp_path):
     out = tmp_path / "lf"
-    result = cli("run", "line_follow", "--arena", "D", "--seed", "0", "--out", str(out), "--no-plots")
+    result = cli(
+        "run", "line_follow", "--arena", "D", "--seed", "0", "--out", str(out), "--no-plots"
+    )
     assert result.returncode == 0, result.stderr
     summary = json.loads((out / "summary.json").read_text())
     fraction = summary["line_within_5cm_fraction"]

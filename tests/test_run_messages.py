@@ -39,7 +39,9 @@ def test_exploit_says_it_is_an_exploitation_run_and_shows_its_reward(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert f"exploitation run: the greedy policy learned in {learned}" in proc.stdout
     assert "learned at step" not in proc.stdout
-    rewards = [float(line.split(",")[5]) for line in (out / "steps.csv").read_text().splitlines()[1:]]
+    rewards = [
+        float(line.split(",")[5]) for line in (out / "steps.csv").read_text().splitlines()[1:]
+    ]
     shown = re.search(r"^reward: (\S+) over 200 steps \((\S+) per step\)$", proc.stdout, re.M)
     assert shown, proc.stdout
     assert float(shown.group(1)) == pytest.approx(sum(rewards), rel=1e-5)
@@ -60,7 +62,9 @@ def test_a_battery_below_the_motors_stall_voltage_is_warned_and_the_robot_stands
            "longer turn the motors" in proc.stderr  # fmt: skip
     summary = json.loads((out / "summary.json").read_text())
     assert summary["motor_stall_battery_v"] == 5.7 and summary["motor_stall_at_step"] == 1
-    encoders = {tuple(line.split(",")[10:12]) for line in (out / "steps.csv").read_text().splitlines()[1:]}
+    encoders = {
+        tuple(line.split(",")[10:12]) for line in (out / "steps.csv").read_text().splitlines()[1:]
+    }
     assert encoders == {("0", "0")}  # below that voltage the robot does not move: physics agrees
     fresh = cli("run", "--robot", str(robot), "--steps", "100", "--out", str(tmp_path / "fresh"),
                 "--no-plots", timeout=120)  # fmt: skip

@@ -87,7 +87,9 @@ def test_vectorised_learner_equals_the_step_function_row_by_row(kw):
 
 def test_program_time_is_waited_after_observing():
     base = load_task("wander-1")
-    slow = type("SlowWander", (base,), {"PROGRAM_TIME_MS": base.PROGRAM_TIME_MS + 40, "NAME": "slow"})
+    slow = type(
+        "SlowWander", (base,), {"PROGRAM_TIME_MS": base.PROGRAM_TIME_MS + 40, "NAME": "slow"}
+    )
     ticks = {}
     for cls in (base, slow):
         sim = Simulation(arena="A", seed=0)
@@ -111,7 +113,9 @@ def test_a_task_method_that_raises_is_named():
     task = Broken(model, trans)
     ln = Learner(3, 2, rng=sel)
     s = first_state(task, BrickClock())
-    with pytest.raises(ControllerError, match=r"Broken\.obtain_reward\(\) raised ZeroDivisionError"):
+    with pytest.raises(
+        ControllerError, match=r"Broken\.obtain_reward\(\) raised ZeroDivisionError"
+    ):
         learning_step(task, ln, BrickClock(), s, 1)
 
 

@@ -119,14 +119,16 @@ def test_a_task_folder_imports_its_neighbours(tmp_path):
     pkg = tmp_path / "mytask"
     pkg.mkdir()
     (pkg / "helpers.py").write_text("N = 3\n")
-    (pkg / "__init__.py").write_text(textwrap.dedent('''
+    (pkg / "__init__.py").write_text(
+        textwrap.dedent("""
         from nxtsim import QLearningController
         from .helpers import N
 
         class Mine(QLearningController):
             N_STATES = N
             N_ACTIONS = 2
-    '''))
+    """)
+    )
     cls = load_task(pkg)
     assert (cls.NAME, cls.N_STATES) == ("mytask", 3)
     with pytest.raises(ControllerError, match="unknown task 'nowhere.py'"):

@@ -138,8 +138,6 @@ class VectorResult:
         return [int(x) if x > 0 else None for x in self.learned_at]
 
 
-
-
 def run_vectorised(
     model: FrequentistModel,
     steps: int,
@@ -184,8 +182,17 @@ def run_vectorised(
                     exploration=exploration, arithmetic=arithmetic, fp=fp, bits=bits,
                     initial_policy=initial_policy, algorithm=algorithm, rng=0)  # fmt: skip
     ids_arr = np.asarray(list(ids), dtype=np.int64)
-    return _run(model, ids_arr, seed, probe, int(steps), start_state, expected, int(record_every),
-                bool(specialised))
+    return _run(
+        model,
+        ids_arr,
+        seed,
+        probe,
+        int(steps),
+        start_state,
+        expected,
+        int(record_every),
+        bool(specialised),
+    )
 
 
 def _alpha_tables(schedule: AlphaSchedule, steps: int, fp: int) -> tuple[np.ndarray, np.ndarray]:

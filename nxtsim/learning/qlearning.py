@@ -91,6 +91,7 @@ __all__ = [
     "LEAST_EXPLORED",
 ]
 
+
 # --------------------------------------------------------------------------- learner
 class UpdateRecord:
     """What one :meth:`Learner.update` did (the brick's step-by-step debug view).
@@ -179,7 +180,9 @@ class Learner:
         elif rng is None or isinstance(rng, np.random.Generator):
             self.rng = CounterStream.from_generator(rng or np.random.default_rng())
         else:
-            raise RunError(f"rng must be a CounterStream, an integer key or a Generator, got {rng!r}")
+            raise RunError(
+                f"rng must be a CounterStream, an integer key or a Generator, got {rng!r}"
+            )
         if isinstance(initial_policy, (int, np.integer)):
             pol = [int(initial_policy)] * self.n_states
         else:
@@ -279,8 +282,12 @@ class Learner:
         """Q(s,a) update of Fig. 1 (eq. 9 or 10), then V(s), Policy(s), counts and alpha."""
         n_s = self.n_states
         if (
-            type(s) is int and type(a) is int and type(sp) is int
-            and 0 < s <= n_s and 0 < sp <= n_s and 0 < a <= self.n_actions
+            type(s) is int
+            and type(a) is int
+            and type(sp) is int
+            and 0 < s <= n_s
+            and 0 < sp <= n_s
+            and 0 < a <= self.n_actions
         ):  # fmt: skip - the common case, checked at once
             i, j, k = s - 1, a - 1, sp - 1
         else:
@@ -313,7 +320,9 @@ class Learner:
             new, ov = q_update_fixed(row[j], r_fp, target, alpha_fp, self.gamma_fp, fp, self.bits)
             alpha_used = alpha_fp / fp
             if ov:
-                events = [{"step": step, "state": i + 1, "action": j + 1, **o.as_dict()} for o in ov]
+                events = [
+                    {"step": step, "state": i + 1, "action": j + 1, **o.as_dict()} for o in ov
+                ]
                 self.overflow_events.extend(events)
         else:
             alpha_used = self.alpha_schedule.alpha(step, visits)
@@ -392,4 +401,3 @@ class Learner:
             "overflow_events", lambda: [dict(e) for e in d.get("overflow_events", [])]
         )
         return learner
-

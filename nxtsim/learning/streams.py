@@ -64,7 +64,7 @@ def words(keys: np.ndarray, start: int, count: int, out: np.ndarray | None = Non
     """Words ``start .. start + count - 1`` of every stream in ``keys`` (uint64, shape (N,)), as a
     (count, N) uint64 array: ``out[j, n] = word(keys[n], start + j)``."""
     keys = np.asarray(keys, dtype=np.uint64)
-    steps = ((np.arange(start + 1, start + count + 1, dtype=np.uint64)) * np.uint64(GOLDEN))
+    steps = (np.arange(start + 1, start + count + 1, dtype=np.uint64)) * np.uint64(GOLDEN)
     if out is None:
         out = np.empty((count, keys.shape[0]), dtype=np.uint64)
     np.add(steps[:, None], keys[None, :], out=out)

@@ -64,4 +64,3 @@ class Brick(Protocol):
 
     def current_tick(self) -> int:
         """Milliseconds since the brick started."""
-

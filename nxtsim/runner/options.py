@@ -96,7 +96,6 @@ class RunOptions:
             check_learning_parameters(**asdict(learning_parameters(task_cls, self)))
         return self
 
-
     def _check_kinds(self) -> None:
         """The options that name things or places, checked for their kind (a run.json is a file
         anyone can edit)."""
@@ -215,9 +214,7 @@ def resume_options(run_dir: str | Path) -> RunOptions:
     except json.JSONDecodeError as exc:
         raise RunError(f"{path}: not valid JSON: {exc}") from None
     if not isinstance(d, dict):
-        raise RunError(
-            f"{path}: must hold a JSON object of run options, not a {type(d).__name__}"
-        )
+        raise RunError(f"{path}: must hold a JSON object of run options, not a {type(d).__name__}")
     known = set(RunOptions.__dataclass_fields__)
     d = {k: v for k, v in d.items() if k in known}
     if isinstance(d.get("start"), list):

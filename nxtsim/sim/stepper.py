@@ -80,9 +80,7 @@ class CffiStepper(PublicStepper):
         angle = lib.cpBodyGetAngle(c_body)
         lib.cpBodySetPosition(c_drive, lib.cpBodyGetPosition(c_body))  # the cpVect as it came
         lib.cpBodySetAngle(c_drive, angle)
-        lib.cpBodySetVelocity(
-            c_drive, (speed_cm_s * math.cos(angle), speed_cm_s * math.sin(angle))
-        )
+        lib.cpBodySetVelocity(c_drive, (speed_cm_s * math.cos(angle), speed_cm_s * math.sin(angle)))
         lib.cpBodySetAngularVelocity(c_drive, spin_rad_s)
         step = lib.cpSpaceStep
         for _ in repeat(None, substeps):

@@ -42,9 +42,7 @@ class World:
     :attr:`sensors`, built from the robot's wiring (:class:`~nxtsim.sim.devices.SensorTable`).
     """
 
-    def __init__(
-        self, arena: Arena, spec: RobotSpec, rng: np.random.Generator, rng_for: RngFor
-    ):
+    def __init__(self, arena: Arena, spec: RobotSpec, rng: np.random.Generator, rng_for: RngFor):
         self.arena = arena
         self.spec = spec
         self.rng = rng
@@ -264,7 +262,10 @@ class World:
         means_l = left.run_through(durations, target_l, tau_l)
         means_r = right.run_through(durations, target_r, tau_r)
         cm_per_deg, per_track, tick, substep_s = (
-            self._deg_to_cm, self._per_track, self.stepper.tick, self._substep_s
+            self._deg_to_cm,
+            self._per_track,
+            self.stepper.tick,
+            self._substep_s,
         )
         for mean_l, mean_r, n in zip(means_l, means_r, substeps, strict=True):
             speed = 0.5 * (mean_l + mean_r) * cm_per_deg

@@ -145,7 +145,9 @@ def _draw_q(surf: pygame.Surface, rect: pygame.Rect, info: PanelInfo) -> PanelLa
     draw_text(surf, "Q(s, a)   greedy framed", (rect.x + 12, lay.q_top - 36), COLORS["dim"], 18)
     for a in range(1, n_a + 1):
         c = lay.cell(1, a)
-        draw_text(surf, action_label(a), (c.centerx, lay.q_top - 3), COLORS["dim"], small, "midbottom")
+        draw_text(
+            surf, action_label(a), (c.centerx, lay.q_top - 3), COLORS["dim"], small, "midbottom"
+        )
     draw_text(surf, "expected", (lay.exp_x, lay.q_top - 3), COLORS["dim"], small, "bottomleft")
     scale = float(np.max(np.abs(q))) or 1.0
     for s in range(1, n_s + 1):

@@ -75,7 +75,9 @@ class Ultrasonic(Sensor):
     @classmethod
     def marks(cls, spec: RobotSpec) -> list[Mark]:
         sx = spec.sonar_x_cm  # the two "eyes" on top of the brick
-        return [Mark("sonar", ((sx - 0.8, -2.5), (sx + 0.8, -2.5), (sx + 0.8, 2.5), (sx - 0.8, 2.5)))]
+        return [
+            Mark("sonar", ((sx - 0.8, -2.5), (sx + 0.8, -2.5), (sx + 0.8, 2.5), (sx - 0.8, 2.5)))
+        ]
 
     def sample_ms(self, now_ms: float) -> float:
         """The start (ms) of the ~20 Hz sample period ``now_ms`` falls in."""

@@ -258,7 +258,9 @@ class ArenaEdit:
     def delete_selection(self) -> None:
         """Remove the selected obstacle, wall or marking."""
         if self.selection is None or self.selection[0] == "start":
-            self.message = "select an obstacle, a wall or a marking to delete (the start pose stays)"
+            self.message = (
+                "select an obstacle, a wall or a marking to delete (the start pose stays)"
+            )
             return
         kind, i = self.selection
         if self.apply(f"deleted {kind} {i}", lambda a: items(a, kind).pop(i)):

@@ -319,7 +319,9 @@ class ToolEvents:
         elif mode == "draw":
             self._finish_drawn(d["from"], self.snapped(self.tf.to_world(pos)))
 
-    def _drawn_item(self, p0: tuple[float, float], p1: tuple[float, float]) -> tuple[str, Any] | str:
+    def _drawn_item(
+        self, p0: tuple[float, float], p1: tuple[float, float]
+    ) -> tuple[str, Any] | str:
         """The wall or box dragged from ``p0`` to ``p1`` as (kind, item), or why there is none."""
         if self.tool == Tool.WALL:
             if p0 == p1:
@@ -339,7 +341,11 @@ class ToolEvents:
             self.message = drawn
             return
         kind, item = drawn
-        what = "added a wall" if kind == "wall" else f"added a box {item.size[0]:g} x {item.size[1]:g} cm"
+        what = (
+            "added a wall"
+            if kind == "wall"
+            else f"added a box {item.size[0]:g} x {item.size[1]:g} cm"
+        )
         self.add(kind, item, what)
 
     def finish_clicked(self, close: bool = False) -> None:

@@ -140,7 +140,9 @@ class EditorView:
         hint = "h: help   ctrl+s: save   t: test drive"
         draw_text(surf, hint, (x, r.bottom - 24), COLORS["dim"], 17)
 
-    def _draw_wrapped(self, surf: pygame.Surface, text: str, at: tuple[int, int], bottom: int) -> int:
+    def _draw_wrapped(
+        self, surf: pygame.Surface, text: str, at: tuple[int, int], bottom: int
+    ) -> int:
         """``text`` wrapped to the side panel's width from ``at`` down; returns the next y."""
         x, y = at
         for line in wrap(text, WRAP_CHARS):
