@@ -350,6 +350,11 @@ def _print_learning(result, cls) -> None:
             + (f"learned at step {learned}" if learned else "not learned")
             + (f" (first reached at step {reached})" if reached and reached != learned else "")
         )
+        if result.out is not None:
+            from nxtsim.runner.diagnosis import why_not_learned
+
+            for line in why_not_learned(s, result.out / "steps.csv"):
+                print(f"  {line}")
     if s["overflow_events"]:
         first = s["overflow_details"][0]
         print(
