@@ -19,7 +19,14 @@ from nxtsim.atomic import write_atomic
 from nxtsim.errors import RunError
 from nxtsim.files import short_path
 
-__all__ = ["write_atomic", "prepare_out_folder", "lock_run_folder", "write_failed", "short_path"]
+__all__ = [
+    "write_atomic",
+    "prepare_out_folder",
+    "lock_run_folder",
+    "write_failed",
+    "short_path",
+    "new_run_dir",
+]
 
 
 def _reason(exc: OSError) -> str:
@@ -102,3 +109,15 @@ def write_failed(out: Path | None, exc: OSError) -> RunError:
     )
     error.os_error = exc  # for a caller whose run folder is a temporary one (nxtsim collect)
     return error
+
+
+def new_run_dir(name: str) -> Path:
+    """A folder under ``runs/`` named after ``name`` and the time, that does not exist yet."""
+    import time
+
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for i in range(1000):
+        p = Path("runs") / (f"{name}-{stamp}" + (f"-{i}" if i else ""))
+        if not p.exists():
+            return p
+    raise RunError("cannot find a free folder name under runs/")  # pragma: no cover

@@ -29,7 +29,6 @@ import contextlib
 import json
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -37,10 +36,17 @@ from nxtsim.errors import ControllerError, LinkError, RunError
 from nxtsim.learning.step import call_task, new_task
 from nxtsim.robot.ports import OUT_BC
 from nxtsim.runner.checkpoint import CheckpointSink, load_exploit_learner, save_checkpoint
+from nxtsim.runner.finish import RunResult
 from nxtsim.runner.hooks import DebugSink, HookSink
 from nxtsim.runner.loop import RunLoop, StopOnSignal, StopRun
 from nxtsim.runner.options import RunOptions, make_learner, resume_options
-from nxtsim.runner.outfiles import lock_run_folder, prepare_out_folder, write_atomic, write_failed
+from nxtsim.runner.outfiles import (
+    lock_run_folder,
+    new_run_dir,
+    prepare_out_folder,
+    write_atomic,
+    write_failed,
+)
 from nxtsim.runner.recording import RecordingBrick, tail_writer
 from nxtsim.runner.resume import (
     check_extent,
@@ -50,7 +56,7 @@ from nxtsim.runner.resume import (
     read_logged_steps,
     recorded_physics_changes,
 )
-from nxtsim.runner.setup import RunTarget, open_target
+from nxtsim.runner.setup import RunTarget, battery_every, open_target
 from nxtsim.runner.steps_csv import FLUSH_EVERY, REFLEX_COLUMNS, STEP_COLUMNS, StepsCsvSink
 from nxtsim.runner.summary import (
     PolicyTracker,
@@ -73,39 +79,6 @@ __all__ = [
     "STEP_COLUMNS",
     "REFLEX_COLUMNS",
 ]
-
-BATTERY_EVERY_REAL = 40  # steps between battery reads on a real brick (each read is a command)
-
-
-@dataclass
-class RunResult:
-    """What a run produced: the summary dict and where its files went."""
-
-    summary: dict[str, Any]
-    out: Path | None
-    steps_per_s: float
-    status: str
-    message: str | None = None
-    learner: Any = field(default=None, repr=False)
-    files: list[str] = field(default_factory=list)  # the files of the run folder written
-
-
-def _new_run_dir(name: str) -> Path:
-    base = Path("runs")
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    for i in range(1000):
-        p = base / (f"{name}-{stamp}" + (f"-{i}" if i else ""))
-        if not p.exists():
-            return p
-    raise RunError("cannot find a free folder name under runs/")  # pragma: no cover
-
-
-def _battery_every(target: RunTarget) -> int:
-    """Steps between battery reads for the log: none on the Simulation's own brick (the log reads
-    its battery), 1 on another brick over a Simulation, ``BATTERY_EVERY_REAL`` on a real one."""
-    if target.sim is None:
-        return BATTERY_EVERY_REAL
-    return 0 if target.brick is target.sim.brick else 1
 
 
 def run_task(
@@ -185,7 +158,7 @@ class _Run:
         whose resume is refused."""
         if not self.write_files:
             return
-        self.out = Path(self.opts.out) if self.opts.out else _new_run_dir(self.cls.NAME or "run")
+        self.out = Path(self.opts.out) if self.opts.out else new_run_dir(self.cls.NAME or "run")
         if self.resuming:
             self.lock = lock_run_folder(self.out)
             check_run_folder(self.out, self.cls)  # no link out of it, no pipe, no device
@@ -310,7 +283,7 @@ class _Run:
             learner=learner,
             tracker=PolicyTracker(learner, self.cls.EXPECTED_POLICY) if learner else None,
             learn=not self.opts.exploit,
-            battery_every=_battery_every(target),
+            battery_every=battery_every(target),
             program_time=target.sim is not None,
         )
         t0 = time.perf_counter()
@@ -413,29 +386,10 @@ class _Run:
         sps = steps_run / wall if wall > 0 else 0.0
         files: list[str] = []
         if out is not None:
-            files = self._write_outputs(
-                summary, learner, target, steps_done, plots, sps, wall, steps_run
-            )
-        return RunResult(summary, self.out, sps, status, message, learner, files)
+            from nxtsim.runner.finish import write_run_files
 
-    def _write_outputs(self, summary, learner, target, steps_done, plots, sps, wall, steps_run):
-        """Write the run's files; returns the names of the files the run folder now holds."""
-        out = self.out
-        files = ["steps.csv", "summary.json"]
-        write_atomic(out / "summary.json", json.dumps(summary, indent=1) + "\n")
-        timing = {"steps_per_s": sps, "wall_s": wall, "steps": steps_run,
-                  "physics": summary.get("physics")}  # fmt: skip
-        if target.stats() is not None:
-            timing["link"] = target.stats()
-        write_atomic(out / "timing.json", json.dumps(timing, indent=1) + "\n", durable=False)
-        if self.learning:
-            from nxtsim.runner.octave_log import write_run_log
-
-            files.append(write_run_log(out, self.cls, learner, self.opts, self.n_steps).name)
-        if plots and steps_done > 0:
-            from nxtsim.runner.plot_worker import draw_plots
-
+            timing = {"steps_per_s": sps, "wall_s": wall, "steps": steps_run,
+                      "physics": summary.get("physics"), "link": target.stats()}  # fmt: skip
             arena = target.sim.arena if target.sim is not None else None
-            drawn = draw_plots(out, summary, arena, self.learning, self.plot_worker)
-            files += [p.name for p in drawn]
-        return files
+            files = write_run_files(self, summary, learner, timing, arena, plots and steps_done > 0)
+        return RunResult(summary, self.out, sps, status, message, learner, files)

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["build_simulation", "RunTarget", "open_target"]
+__all__ = ["build_simulation", "RunTarget", "open_target", "battery_every", "BATTERY_EVERY_REAL"]
 
 
 def build_simulation(opts) -> Any:
@@ -57,3 +57,14 @@ def open_target(opts, brick=None, sim=None) -> RunTarget:
 
     real = connect(opts.brick, time_scale=opts.time_scale, robot=spec if opts.robot else None)
     return RunTarget(real, None, spec, True, True)
+
+
+BATTERY_EVERY_REAL = 40  # steps between battery reads on a real brick (each read is a command)
+
+
+def battery_every(target: RunTarget) -> int:
+    """Steps between battery reads for the log: none on the Simulation's own brick (the log reads
+    its battery), 1 on another brick over a Simulation, ``BATTERY_EVERY_REAL`` on a real one."""
+    if target.sim is None:
+        return BATTERY_EVERY_REAL
+    return 0 if target.brick is target.sim.brick else 1

@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from nxtsim.atomic import with_filename, write_atomic, writing
-from nxtsim.errors import OptionError, ProgramError, RunError
+from nxtsim.errors import OptionError, ProgramError
+from nxtsim.runner.outfiles import new_run_dir
 from nxtsim.vm.files import BrickFiles
 from nxtsim.vm.limits import (  # re-exported: the run's bounds
     DEFAULT_TIME_LIMIT_S,
@@ -81,15 +82,6 @@ class _Trace:
             f, self.f, self.w = self.f, None, None
             with writing(self.path):
                 f.close()
-
-
-def _new_run_dir(name: str) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    for i in range(1000):
-        p = Path("runs") / (f"{name}-{stamp}" + (f"-{i}" if i else ""))
-        if not p.exists():
-            return p
-    raise RunError("cannot find a free folder name under runs/")  # pragma: no cover
 
 
 def load_program(program: str | Path, out: Path | None = None):
@@ -180,7 +172,7 @@ class ProgramSession:
         if not Path(program).is_file():
             raise ProgramError(f"program {program} does not exist")
         name = Path(program).stem
-        out_dir = _new_run_dir(name) if out == "auto" else (Path(out) if out is not None else None)
+        out_dir = new_run_dir(name) if out == "auto" else (Path(out) if out is not None else None)
         if out_dir is not None:
             out_dir.mkdir(parents=True, exist_ok=True)
         self.out = out_dir
