@@ -17,6 +17,7 @@ __all__ = [
     "RunError",
     "OptionError",
     "ModelError",
+    "CalibrationError",
     "ProtocolError",
     "LinkError",
     "DisplayError",
@@ -64,6 +65,11 @@ class OptionError(RunError):
 
 class ModelError(NxtsimError):
     """An off-line model file or its inputs are invalid."""
+
+
+class CalibrationError(ModelError):
+    """Run logs cannot calibrate the robot: a folder without its steps.csv, too few steps or
+    contacts to fit, columns that do not say what the fit needs (names the file and the fix)."""
 
 
 class ProtocolError(NxtsimError):

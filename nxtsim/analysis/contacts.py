@@ -161,11 +161,14 @@ def contact_study(
     steps: int = 20000,
     seed: int = 0,
     robot: dict | None = None,
+    program_ms: int | None = None,
 ) -> ContactStudy:
     """Run ``task`` for ``steps`` uniformly random actions and keep every step begun in contact.
 
     The task's own ``observe_state`` and ``execute_action`` run on a simulated brick; a state is a
-    contact state when a bumper was pressed at most of its observations.
+    contact state when a bumper was pressed at most of its observations. ``program_ms``, when
+    given, replaces each step's program time (calibration gives each step the length the log's
+    steps had).
     """
     from nxtsim.learning.step import program_time_ms
     from nxtsim.sim.simulation import Simulation, child_rng
@@ -197,9 +200,13 @@ def contact_study(
         sp = controller.observe_state(brick)
         freed = not any(world.bumpers())
         controller.obtain_reward(brick, s, a, sp)
-        program_ms = program_time_ms(controller, brick, read_ms)  # the loop's and reads' time
-        if program_ms:
-            brick.wait(program_ms)
+        wait_ms = (
+            program_time_ms(controller, brick, read_ms)  # the loop's and reads' time
+            if program_ms is None
+            else program_ms
+        )
+        if wait_ms:
+            brick.wait(wait_ms)
         if contact is not None:
             raw.append((s, a, sp, freed, contact, before, sim.robot_pose()))
         s = sp

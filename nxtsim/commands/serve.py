@@ -54,6 +54,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "disconnect:N, i2c-pending:N, i2c-busy:N, low-battery:MV",
     )
     parser.add_argument(
+        "--robot",
+        metavar="FILE",
+        help="a robot TOML file (or a shipped robot's name) for the robot behind the brick: "
+        "a stand-in for a real robot that is not the default one",
+    )
+    parser.add_argument(
         "--place",
         type=float,
         nargs=3,
@@ -103,4 +109,5 @@ def run(args: argparse.Namespace) -> int:
         latency_ms=args.latency_ms,
         faults=args.fault,
         place=tuple(args.place) if args.place else None,
+        robot=args.robot,
     )

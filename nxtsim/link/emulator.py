@@ -329,19 +329,21 @@ def serve(
     place: tuple[float, float, float] | None = None,
     out: Any = None,
     runner_factory: Callable[[EmulatedNxt], ProgramRunner] | None = None,
+    robot: dict[str, Any] | str | None = None,
 ) -> int:
     """``nxtsim serve``: build the Simulation, print ``device: PATH`` (or ``tcp: HOST:PORT``),
     flushed at once, and serve until Ctrl-C or a disconnect fault. Returns the exit status.
 
     ``runner_factory(nxt)`` gives the program runner of the emulated brick ``nxt`` (its
-    simulation, lock and clock), for STARTPROGRAM."""
+    simulation, lock and clock), for STARTPROGRAM. ``robot`` (a robot file or a table of
+    RobotSpec fields) is the robot behind the brick, the default one when None."""
     from nxtsim.sim.simulation import Simulation
 
     out = out or sys.stdout
     parsed = [parse_fault(f) for f in faults]
     if place is not None and not all(math.isfinite(v) for v in place):
         raise RunError(f"place must be three finite numbers (x cm, y cm, heading deg), got {place}")
-    sim = Simulation(arena=arena, seed=seed)
+    sim = Simulation(arena=arena, seed=seed, robot=robot or None)
     if place is not None:
         sim.place_robot(*place)
 
@@ -358,7 +360,9 @@ def serve(
         host, port = server.tcp_address
         log(f"tcp: {host}:{port}")
     log(
-        f"serving arena {arena} seed {seed} at {time_scale:g}x real time, "
+        f"serving arena {arena} seed {seed}"
+        + (f", robot {robot}" if isinstance(robot, str) else ", robot overridden" if robot else "")
+        + f" at {time_scale:g}x real time, "
         f"{latency_ms:g} ms latency per direction"
         + (f", faults {', '.join(faults)}" if faults else "")
         + "; Ctrl-C stops"
