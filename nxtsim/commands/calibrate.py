@@ -1,4 +1,4 @@
-"""``nxtsim calibrate``: fit the robot model's motors to runs' logs (simulated or real)."""
+"""``nxtsim calibrate``: fit the robot's motors and contacts to run logs (real or simulated)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,10 @@ import argparse
 from pathlib import Path
 
 NAME = "calibrate"
-HELP = "fit the motor model (speed per volt, drift, deadband) to run logs; writes a robot file"
+HELP = (
+    "fit the motors and the contact numbers to run logs (a real brick's too); writes a robot "
+    "file, a report and calibration.png"
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -14,70 +17,87 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "runs",
         nargs="+",
         metavar="RUN_DIR",
-        help="run folders (their steps.csv and summary.json; an interrupted run's steps.csv will do); several power levels "
-        "(e.g. a wander-1 and a wander-2 run) also fit the deadband",
+        help="run folders (their steps.csv and summary.json), e.g. nxtsim run random_walk "
+        "--brick serial:DEV --steps 2500; several power levels also fit the deadband",
     )
     p.add_argument("--out", help="robot file to write (default: print it)")
+    p.add_argument(
+        "--report-dir",
+        metavar="DIR",
+        help="where calibration.txt, calibration.json and calibration.png go (default: the "
+        "folder of --out, else the first RUN_DIR)",
+    )
+    p.add_argument(
+        "--arena", help="arena the contacts are simulated in (default: the one the log names)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the simulations (default 0)")
+    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument(
+        "--design",
+        type=int,
+        default=48,
+        help="simulations per stage of the contact fit (default 48; two stages)",
+    )
+    p.add_argument(
+        "--sim-steps", type=int, default=5000, help="steps per simulation (default 5000)"
+    )
+    p.add_argument(
+        "--motors-only", action="store_true", help="fit the motors only (seconds, no simulation)"
+    )
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
-def _run_summary(folder: Path) -> dict:
-    """The run's summary.json; for an interrupted run (steps.csv but no summary.json) its
-    run.json, saying so on stderr. Read through the safe run-folder reader (a link out of the
-    folder is refused); ModelError names the folder otherwise."""
-    import json
-    import sys
+def _check(args: argparse.Namespace) -> None:
+    from nxtsim.errors import RunError
 
-    from nxtsim.errors import ModelError
-    from nxtsim.files import read_run_folder_text, short_path
-
-    shown = short_path(folder)
-    name = "summary.json"
-    text = read_run_folder_text(folder, name, "run summary", ModelError)
-    if text is None:
-        name = "run.json"
-        text = read_run_folder_text(folder, name, "run options", ModelError)
-        if text is None:
-            raise ModelError(
-                f"{shown}: not a run folder (no summary.json): give the folder a run wrote"
-            )
-        print(f"{shown}: an interrupted run (steps.csv but no summary.json): calibrating from "
-              "the steps it logged", file=sys.stderr)  # fmt: skip
-    try:
-        summary = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ModelError(f"{shown}: not a run folder with a readable {name} ({exc})") from None
-    if not isinstance(summary, dict):
-        raise ModelError(f"{shown}/{name}: expected a JSON object")
-    return summary
+    for flag, value, low in (
+        ("--jobs", args.jobs, 1),
+        ("--design", args.design, 16),
+        ("--sim-steps", args.sim_steps, 1000),
+    ):
+        if value < low:
+            raise RunError(f"{flag} {value}: give at least {low}")
 
 
 def run(args: argparse.Namespace) -> int:
-    from nxtsim.analysis.calibrate import calibrate
-    from nxtsim.atomic import check_output_file, write_atomic
-    from nxtsim.errors import ModelError
-    from nxtsim.files import run_folder_file, short_path
-    from nxtsim.tasks.recorded import task_of_run
+    import json
+    import sys
 
-    if args.out:
-        check_output_file(args.out, "--out")
-    logs = []
-    for d in args.runs:
-        folder = Path(d)
-        steps = run_folder_file(folder, "steps.csv", ModelError)  # a link out of it is refused
-        if steps is None:
-            raise ModelError(
-                f"{short_path(folder)}: not a run folder (no steps.csv): give the folder a run "
-                "wrote"
-            )
-        logs.append((steps, task_of_run(_run_summary(folder))))  # the data only, no code
-    cal = calibrate(logs)
-    text = cal.to_toml()
-    print(text, end="")
-    print(
-        f"# drift: {cal.drift_cm_per_m():+.1f} cm sideways per metre at power 80 "
-        "(negative = to the right)"
+    from nxtsim.analysis.calibration import CalibrationOptions, calibrate_runs, summary_json
+    from nxtsim.analysis.calibration_report import plot_calibration, report_text, robot_toml
+
+    _check(args)
+    opts = CalibrationOptions(
+        arena=args.arena,
+        seed=args.seed,
+        design=args.design,
+        sim_steps=args.sim_steps,
+        jobs=args.jobs,
+        motors_only=args.motors_only,
+        progress=sys.stderr.isatty(),
     )
+    cal = calibrate_runs(args.runs, opts)
+    toml = robot_toml(cal)
+    report = report_text(cal)
+    where = Path(args.report_dir) if args.report_dir else (
+        Path(args.out).parent if args.out else Path(args.runs[0])
+    )  # fmt: skip
+    where.mkdir(parents=True, exist_ok=True)
+    (where / "calibration.txt").write_text(report, encoding="utf-8")
+    (where / "calibration.json").write_text(json.dumps(summary_json(cal), indent=1) + "\n")
+    png = plot_calibration(cal, where / "calibration.png")
     if args.out:
-        write_atomic(args.out, text)
-        print(f"written to {args.out}; use it with nxtsim run --robot {args.out}")
+        Path(args.out).write_text(toml, encoding="utf-8")
+    if args.json:
+        print(json.dumps(summary_json(cal), indent=1))
+        return 0
+    print(report)
+    if not args.out:
+        print(toml, end="")
+    print(f"report: {where / 'calibration.txt'}, {png}")
+    if args.out:
+        print(
+            f"robot file: {args.out}; predict what this robot learns with "
+            f"nxtsim reproduce --robot {args.out}"
+        )
     return 0
