@@ -47,7 +47,7 @@ def test_two_power_levels_fit_the_deadband_too(logs):
 def test_cli_writes_a_robot_file_run_accepts(logs, tmp_path):
     runs = [str(p.parent) for p, _ in logs]
     robot = tmp_path / "robot.toml"
-    proc = cli("calibrate", *runs, "--out", str(robot), timeout=120)
+    proc = cli("calibrate", *runs, "--out", str(robot), "--motors-only", timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "motor_gain_right" in robot.read_text()
     proc = cli(

@@ -219,7 +219,7 @@ def _contact_notes(fit: ContactFit, default: RobotSpec) -> dict[str, str]:
     notes = {}
     for name in CONTACT_BOX:
         lo, hi = fit.interval[name]
-        span = f"95 % profile interval {lo:.3g}..{hi:.3g}"
+        span = f"95 % bootstrap interval {lo:.3g}..{hi:.3g}"
         if name in fit.kept_default:
             notes[name] = f"not pinned down ({span}); the default {getattr(default, name):g} kept"
         elif not fit.pinned[name]:
@@ -247,9 +247,15 @@ def summary_json(cal: Calibration) -> dict[str, Any]:
         "robot": cal.fields,
         "not_pinned": cal.not_pinned(),
         "notes": cal.notes,
-        "motors": {"values": cal.motors.values, "stderr": cal.motors.stderr,
-                   "rms_deg": cal.motors.rms_deg, "rows": cal.motors.rows},  # fmt: skip
-        "contacts": None if cal.contacts is None else {
+        "motors": {
+            "values": cal.motors.values,
+            "stderr": cal.motors.stderr,
+            "rms_deg": cal.motors.rms_deg,
+            "rows": cal.motors.rows,
+        },  # fmt: skip
+        "contacts": None
+        if cal.contacts is None
+        else {
             "values": cal.contacts.values,
             "interval": cal.contacts.interval,
             "pinned": cal.contacts.pinned,

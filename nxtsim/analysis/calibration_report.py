@@ -79,8 +79,8 @@ def report_text(cal: Calibration) -> str:
     out += ["", "not pinned down by the log(s): " + (", ".join(cal.not_pinned()) or "none")]
     out.append(
         "  (a motor figure: its 95 % interval from the fit's Jacobian reaches past 25 % of its "
-        "value; a contact figure: its deviance profile stays under "
-        f"{CHI2_95} over more than half the search box)"
+        "value; a contact figure: its 95 % bootstrap interval, log and simulations resampled, "
+        "covers more than half the search box)"
     )
     return "\n".join(out) + "\n"
 
@@ -183,9 +183,13 @@ def _plot_profile(cal: Calibration, name: str, ax) -> None:
     ax.axvline(cal.contacts.values[name], color="tab:red", lw=1, label="written")
     ax.axvline(getattr(RobotSpec(), name), color="black", ls=":", lw=1, label="default")
     if CONTACT_BOX[name][2]:
+        from matplotlib.ticker import FormatStrFormatter, NullFormatter
+
         ax.set_xscale("log")
+        ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))
+        ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_ylim(0, max(10.0, min(max(dev), 60.0)))
-    ax.set_ylabel("profile deviance")
+    ax.set_ylabel("profile deviance (log noise only)")
     state = "pinned" if cal.contacts.pinned[name] else "NOT pinned down"
     ax.set_title(f"{name}: {state}", fontsize=10)
     ax.legend(fontsize=7)

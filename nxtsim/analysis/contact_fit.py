@@ -16,12 +16,15 @@ is not optimised point by point. Instead (a response-surface fit):
 4. a second design in a box around the first optimum refines the surrogate where it matters,
    and the fit is made again there.
 
-A parameter is *pinned down* when its profile (the deviance 2 x (NLL - min), minimised over the
-others) rises above 3.84 (chi-square, 1 degree of freedom, 95 %) within the box on both sides, or
-its 95 % interval covers at most ``PIN_SHARE`` of the box. Otherwise the log does not settle it:
-the robot description's value is kept when it is inside that interval (the others are refitted
-with it fixed). The flat directions are the eigenvectors of the deviance's Hessian whose 95 %
-extent reaches past the box.
+The intervals count both noises: the fit is repeated ``BOOTSTRAP_ROUNDS`` times on the log's
+counts resampled (multinomial, per cell) and every simulation's counts resampled, on the
+surrogate over the whole box (seeded). A parameter is *pinned down* when its 95 % bootstrap
+interval covers at most ``PIN_SHARE`` of the box (in box coordinates, log scale for the force and
+the wheel friction). Otherwise the log does not settle it: the robot description's value is kept
+when it is inside that interval (the others are refitted with it fixed). The flat directions are
+the principal axes of the bootstrap's spread that reach across half the box. The profiles drawn
+(the deviance 2 x (NLL - min) on the whole-box surrogate, the others minimised) count the log's
+noise only.
 """
 
 from __future__ import annotations
@@ -54,6 +57,7 @@ MIN_CONTACT_STEPS = 60  # steps begun in contact below which the contact numbers
 PIN_SHARE = 0.5  # a 95 % profile interval covering more of the box leaves the parameter unpinned
 CHI2_95 = 3.841  # chi-square quantile, 1 degree of freedom
 REFINE_HALF = 0.2  # half-width of the refining box (in box coordinates)
+BOOTSTRAP_ROUNDS = 40  # refits on resampled counts for the intervals
 
 Counts = dict[tuple[int, int], dict[int, int]]
 
@@ -61,8 +65,10 @@ Counts = dict[tuple[int, int], dict[int, int]]
 def to_value(name: str, u: float) -> float:
     """The parameter value at box coordinate ``u`` (0..1)."""
     lo, hi, log = CONTACT_BOX[name]
-    return float(math.exp(math.log(lo) + u * (math.log(hi) - math.log(lo)))) if log else (
-        lo + u * (hi - lo)
+    return (
+        float(math.exp(math.log(lo) + u * (math.log(hi) - math.log(lo))))
+        if log
+        else (lo + u * (hi - lo))
     )
 
 
@@ -216,17 +222,16 @@ def fit_contacts(
     p2 = box[:, 0] + qmc.LatinHypercube(d=d, seed=seed + 1).random(design) * (box[:, 1] - box[:, 0])
     s2 = _run_design(p2, base_unit, run_units)
     inside = np.all((p1 >= box[:, 0]) & (p1 <= box[:, 1]), axis=1)
-    points = np.vstack([p2, p1[inside]])
-    sims = s2 + [s for s, ok in zip(s1, inside, strict=True) if ok]
-    local = Surrogate.fit(points, sims, log)
-    glob = Surrogate.fit(np.vstack([p1, p2]), s1 + s2, log)
+    local = Surrogate.fit(
+        np.vstack([p2, p1[inside]]), s2 + [s for s, ok in zip(s1, inside, strict=True) if ok], log
+    )
     u, best = _optimise(local, log, box, seed, {})
-    profiles, interval, pinned = {}, {}, {}
+    points, sims = np.vstack([p1, p2]), s1 + s2
+    spread = _bootstrap(points, sims, log, u, seed)
+    interval, pinned = {}, {}
     for j, name in enumerate(names):
-        grid, dev = _profile(glob, log, full_box, j, u)
-        profiles[name] = ([to_value(name, g) for g in grid], dev)
-        ok = [g for g, v in zip(grid, dev, strict=True) if v <= CHI2_95]
-        lo, hi = (min(ok), max(ok)) if ok else (u[j], u[j])
+        lo, hi = np.percentile(spread[:, j], [2.5, 97.5])
+        lo, hi = min(lo, u[j]), max(hi, u[j])
         interval[name] = (to_value(name, lo), to_value(name, hi))
         pinned[name] = bool(hi - lo <= PIN_SHARE)
     kept, fixed = [], {}
@@ -236,16 +241,47 @@ def fit_contacts(
         if not pinned[name] and lo <= ud <= hi:
             fixed[j] = ud
             kept.append(name)
+    glob = Surrogate.fit(points, sims, log)
     if fixed:
-        in_box = all(box[j, 0] <= v <= box[j, 1] for j, v in fixed.items())
-        sur, where = (local, box) if in_box else (glob, full_box)
-        u, best = _optimise(sur, log, where, seed, fixed)
-    values = {n: defaults[n] if n in kept else to_value(n, float(u[j])) for j, n in enumerate(names)}
-    flat = _flat_directions(glob, log, u, names)
-    return ContactFit(values, interval, pinned, kept, 2 * best, profiles, flat, 2 * design)
+        u, best = _optimise(glob, log, full_box, seed, fixed)
+    values = {
+        n: defaults[n] if n in kept else to_value(n, float(u[j])) for j, n in enumerate(names)
+    }
+    profiles = {n: _profile(glob, log, full_box, j, u, n) for j, n in enumerate(names)}
+    return ContactFit(values, interval, pinned, kept, 2 * best, profiles,
+                      _flat_directions(spread, names), 2 * design)  # fmt: skip
 
 
-def _profile(sur, log, box, j, u_best, points: int = 11):
+def _resample(counts: Counts, rng: np.random.Generator) -> Counts:
+    """The same number of steps per cell, drawn from the cell's own frequencies."""
+    out: Counts = {}
+    for cell, seen in counts.items():
+        keys = sorted(seen)
+        n = sum(seen.values())
+        draw = rng.multinomial(n, [seen[k] / n for k in keys]) if n else [0] * len(keys)
+        out[cell] = {k: int(v) for k, v in zip(keys, draw, strict=True)}
+    return out
+
+
+def _bootstrap(points, sims, log, u0, seed: int, rounds: int = BOOTSTRAP_ROUNDS) -> np.ndarray:
+    """The fit repeated on resampled log counts and resampled simulations (both noises), each
+    time on the surrogate over the whole box from ``u0``: (rounds, d) box coordinates."""
+    from scipy.optimize import minimize
+
+    rng = np.random.default_rng([seed, 17])
+    bounds = [(0.0, 1.0)] * len(u0)
+    out = []
+    for _ in range(rounds):
+        log_b = _resample(log, rng)
+        sur = Surrogate.fit(points, [_resample(s, rng) for s in sims], log_b)
+        starts = [u0, *rng.random((2, len(u0)))]
+        tries = [minimize(sur.nll, x0, args=(log_b,), method="L-BFGS-B", bounds=bounds)
+                 for x0 in starts]  # fmt: skip
+        out.append(min(tries, key=lambda r: r.fun).x)
+    return np.array(out)
+
+
+def _profile(sur, log, box, j, u_best, name: str, points: int = 11):
     """The deviance profile of coordinate ``j``: each grid value fixed, the others minimised
     (L-BFGS-B from the best point and from the previous grid value's solution)."""
     from scipy.optimize import minimize
@@ -266,25 +302,17 @@ def _profile(sur, log, box, j, u_best, points: int = 11):
         warm = best.x
         nll.append(float(best.fun))
     low = min(min(nll), sur.nll(u_best, log))
-    return grid.tolist(), [round(2 * (v - low), 3) for v in nll]
+    return [to_value(name, g) for g in grid], [round(2 * (v - low), 3) for v in nll]
 
 
-def _flat_directions(sur, log, u, names, h: float = 0.02) -> list[dict[str, float]]:
-    """Eigenvectors of the deviance's Hessian at ``u`` (box coordinates) whose 95 % extent
-    (sqrt(3.84 / eigenvalue)) exceeds the box: directions the log does not constrain."""
-    d = len(u)
-    hess = np.zeros((d, d))
-    for i in range(d):
-        for k in range(i, d):
-            e_i, e_k = np.eye(d)[i] * h, np.eye(d)[k] * h
-            val = (sur.nll(u + e_i + e_k, log) - sur.nll(u + e_i - e_k, log)
-                   - sur.nll(u - e_i + e_k, log) + sur.nll(u - e_i - e_k, log)) / (4 * h * h)  # fmt: skip
-            hess[i, k] = hess[k, i] = 2 * val  # deviance = 2 NLL
-    eigval, eigvec = np.linalg.eigh(hess)
+def _flat_directions(spread: np.ndarray, names: list[str]) -> list[dict[str, float]]:
+    """The principal axes of the bootstrap's spread (box coordinates) whose 95 % extent (2
+    standard deviations either side) exceeds half the box: directions the log leaves open."""
+    cov = np.cov(spread.T)
+    eigval, eigvec = np.linalg.eigh(cov)
     out = []
-    for lam, vec in zip(eigval, eigvec.T, strict=True):
-        extent = math.inf if lam <= 0 else math.sqrt(CHI2_95 / lam)
-        if extent > 1.0:
+    for lam, vec in sorted(zip(eigval, eigvec.T, strict=True), key=lambda t: -t[0]):
+        if 4 * math.sqrt(max(lam, 0.0)) > PIN_SHARE:
             vec = vec if vec[np.argmax(np.abs(vec))] > 0 else -vec
             out.append({n: round(float(v), 2) for n, v in zip(names, vec, strict=True)})
     return out

@@ -63,6 +63,13 @@ FIGURES = {
         "x the headless learning rate",
     ),
     "vm_instructions_per_s": ("vm_bench", "vm_rates", {}, 1e6, "instructions/s (one core)"),
+    "calibrate_2500_steps_wall_s": (
+        "calibrate_bench",
+        "calibrate_wall_s",
+        {},
+        300,
+        "s of wall time for nxtsim calibrate on a 2500-step log (2 processes)",
+    ),
     "serial_wander2_link_ms_p95": (
         "serial_bench",
         "bench_wander2_step",
@@ -71,6 +78,8 @@ FIGURES = {
         "ms of link I/O per step",
     ),
 }
+#: figures whose target is a ceiling (time, latency) rather than a floor (a rate)
+LOWER_IS_BETTER = ("serial_wander2_link_ms_p95", "calibrate_2500_steps_wall_s")
 #: targets of the ratios to the baseline (docs/design.md, "Rules": what users feel comes first)
 OVER_BASELINE_TARGETS = {"wander1_over_baseline": 0.5}
 #: upper bounds of the parts of a figure of several keys (the start-up's whole processes)
@@ -155,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
                     if target is None
                     else (
                         "  ok"
-                        if (value <= target if key.startswith("serial") else value >= target)
+                        if (value <= target if key in LOWER_IS_BETTER else value >= target)
                         else "  below target"
                     )
                 )
@@ -165,8 +174,13 @@ def run(args: argparse.Namespace) -> int:
                 if ratio is not None:
                     name = over_baseline_key(key)
                     goal = OVER_BASELINE_TARGETS.get(name)
-                    note = "" if goal is None else (
-                        f" (target {goal:g})" + ("  ok" if ratio >= goal else "  below target"))
+                    note = (
+                        ""
+                        if goal is None
+                        else (
+                            f" (target {goal:g})" + ("  ok" if ratio >= goal else "  below target")
+                        )
+                    )
                     print(f"{name:<36} {ratio:>14,.3f} x the minimal pymunk loop{note}", flush=True)
 
     figures = measure(args.only, echo)

@@ -42,6 +42,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--sim-steps", type=int, default=5000, help="steps per simulation (default 5000)"
     )
     p.add_argument(
+        "--check-steps",
+        type=int,
+        default=20000,
+        help="steps of the fitted robot's own contact table (default 20000)",
+    )
+    p.add_argument(
         "--motors-only", action="store_true", help="fit the motors only (seconds, no simulation)"
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -54,6 +60,7 @@ def _check(args: argparse.Namespace) -> None:
         ("--jobs", args.jobs, 1),
         ("--design", args.design, 16),
         ("--sim-steps", args.sim_steps, 1000),
+        ("--check-steps", args.check_steps, 1000),
     ):
         if value < low:
             raise RunError(f"{flag} {value}: give at least {low}")
@@ -72,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         design=args.design,
         sim_steps=args.sim_steps,
+        check_steps=args.check_steps,
         jobs=args.jobs,
         motors_only=args.motors_only,
         progress=sys.stderr.isatty(),
