@@ -160,8 +160,8 @@ def _plot_table(cal: Calibration, ax) -> None:
             if r and r["n"]:
                 xs.append(i + offset)
                 ys.append(r["freed"])
-                lo.append(r["freed"] - r["ci"][0])
-                hi.append(r["ci"][1] - r["freed"])
+                lo.append(max(0.0, r["freed"] - r["ci"][0]))  # rounding at 0 and 1
+                hi.append(max(0.0, r["ci"][1] - r["freed"]))
         ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o", color=colour, ms=4, capsize=2, label=label)
     ax.set_xticks(range(len(cells)))
     ax.set_xticklabels([f"s{s}a{a}" for s, a in cells], rotation=60, fontsize=8)
