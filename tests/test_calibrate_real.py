@@ -13,7 +13,6 @@ The robots (docs/physics.md, "What one real log settles"):
 from __future__ import annotations
 
 import json
-import select
 import signal
 import subprocess
 import sys
@@ -49,16 +48,24 @@ def _toml(fields: dict, path: Path) -> Path:
 
 
 def _start_serving(robot: Path) -> tuple[subprocess.Popen, str]:
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "nxtsim", "serve", "--pty", "--time-scale", SCALE,
-         "--robot", str(robot)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    ready, _, _ = select.select([proc.stdout], [], [], 30.0)
-    assert ready, "nxtsim serve printed nothing within 30 s"
-    first = proc.stdout.readline()
-    assert first.startswith("device: /dev/pts/"), first
-    return proc, first.split(": ", 1)[1].strip()
+    """``nxtsim serve --pty --robot ROBOT``; its output goes to a file (a pipe nobody reads
+    could fill up and stall the brick), whose first line names the device."""
+    log = robot.with_suffix(".serve.log")
+    with open(log, "w") as out:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "nxtsim", "serve", "--pty", "--time-scale", SCALE,
+             "--robot", str(robot)],
+            stdout=out, stderr=subprocess.STDOUT, text=True,
+        )  # fmt: skip
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline:
+        first = log.read_text().partition("\n")[0]
+        if first.startswith("device: "):
+            return proc, first.split(": ", 1)[1].strip()
+        assert proc.poll() is None, log.read_text()
+        time.sleep(0.1)
+    _stop(proc)
+    raise AssertionError("nxtsim serve printed no device within 30 s")
 
 
 def _stop(proc: subprocess.Popen) -> None:
@@ -92,8 +99,8 @@ def _real_logs(robots: dict[str, Path], base: Path) -> dict[str, Path]:
 
 
 def _turn_shares(robot: Path) -> dict[tuple[str, str], float]:
-    done = cli("analyze", "contacts", "wander-1", "--robot", str(robot), "--json",
-               "--steps", "20000", "--seed", "7", timeout=300)  # fmt: skip
+    done = cli("analyze", "contacts", "wander-1", "--robot", str(robot), "--json", "--steps",
+               "20000", "--seed", "7", "--png", str(robot.with_suffix(".png")), timeout=300)  # fmt: skip
     assert done.returncode == 0, done.stderr
     rows = json.loads(done.stdout)["rows"]
     return {
@@ -160,10 +167,10 @@ def test_the_motors_are_recovered_and_too_few_contacts_keep_the_defaults(short_l
 
 @pytest.mark.slow
 def test_same_log_and_seed_give_the_same_file(tmp_path):
-    from nxtsim.runner.run import RunOptions, run_task
-
     log = tmp_path / "walk"
-    run_task(RunOptions(controller="random_walk", steps=1200, seed=1, out=str(log)), plots=False)
+    done = cli("run", "random_walk", "--steps", "1200", "--seed", "1", "--out", str(log),
+               "--no-plots")  # fmt: skip
+    assert done.returncode == 0, done.stderr
     texts = []
     for k in range(2):
         out = tmp_path / f"fit{k}" / "robot.toml"

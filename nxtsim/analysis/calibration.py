@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -84,7 +85,7 @@ def contact_rows(counts: dict[tuple[int, int], dict[int, int]]) -> dict[tuple[in
     return out
 
 
-def _run_units(jobs: int, progress: bool, label: str):
+def _run_units(jobs: int, progress: bool, label: str) -> Callable:
     """``run_units(fn, units)``: the units on ``jobs`` processes, with a tqdm bar if asked."""
     from nxtsim.analysis.executors import map_units
 
@@ -118,7 +119,7 @@ def _contact_logs(logs: list[RunLog]) -> tuple[list[RunLog], str]:
     return [log for log in logs if log.task is task], ""
 
 
-def _merge(counts_list) -> dict[tuple[int, int], dict[int, int]]:
+def _merge(counts_list: Iterable[dict]) -> dict[tuple[int, int], dict[int, int]]:
     merged: dict[tuple[int, int], dict[int, int]] = {}
     for counts in counts_list:
         for cell, seen in counts.items():

@@ -111,7 +111,9 @@ class Surrogate:
     cells: dict[tuple[int, int], tuple[list[int], int, np.ndarray]]
 
     @classmethod
-    def fit(cls, points: np.ndarray, sims: list[Counts], log: Counts, ridge: float = 1e-3):
+    def fit(
+        cls, points: np.ndarray, sims: list[Counts], log: Counts, ridge: float = 1e-3
+    ) -> Surrogate:
         """Weighted least squares of each cell's empirical logits over the design ``points``."""
         phi = _features(points)
         penalty = ridge * np.eye(phi.shape[1])
@@ -165,7 +167,9 @@ class ContactFit:
     note: str = ""
 
 
-def _optimise(sur: Surrogate, log: Counts, box: np.ndarray, seed: int, fixed: dict[int, float]):
+def _optimise(
+    sur: Surrogate, log: Counts, box: np.ndarray, seed: int, fixed: dict[int, float]
+) -> tuple[np.ndarray, float]:
     """Minimise the surrogate NLL over the free coordinates inside ``box`` (d, 2)."""
     from scipy.optimize import differential_evolution
 
@@ -183,7 +187,7 @@ def _optimise(sur: Surrogate, log: Counts, box: np.ndarray, seed: int, fixed: di
     return full(res.x), float(res.fun)
 
 
-def _run_design(points, base_unit, run_units: Callable) -> list[Counts]:
+def _run_design(points: np.ndarray, base_unit: dict[str, Any], run_units: Callable) -> list[Counts]:
     units = []
     for i, u in enumerate(points):
         robot = dict(base_unit["robot"])
@@ -263,7 +267,14 @@ def _resample(counts: Counts, rng: np.random.Generator) -> Counts:
     return out
 
 
-def _bootstrap(points, sims, log, u0, seed: int, rounds: int = BOOTSTRAP_ROUNDS) -> np.ndarray:
+def _bootstrap(
+    points: np.ndarray,
+    sims: list[Counts],
+    log: Counts,
+    u0: np.ndarray,
+    seed: int,
+    rounds: int = BOOTSTRAP_ROUNDS,
+) -> np.ndarray:
     """The fit repeated on resampled log counts and resampled simulations (both noises), each
     time on the surrogate over the whole box from ``u0``: (rounds, d) box coordinates."""
     from scipy.optimize import minimize
@@ -281,7 +292,15 @@ def _bootstrap(points, sims, log, u0, seed: int, rounds: int = BOOTSTRAP_ROUNDS)
     return np.array(out)
 
 
-def _profile(sur, log, box, j, u_best, name: str, points: int = 11):
+def _profile(
+    sur: Surrogate,
+    log: Counts,
+    box: np.ndarray,
+    j: int,
+    u_best: np.ndarray,
+    name: str,
+    points: int = 11,
+) -> tuple[list[float], list[float]]:
     """The deviance profile of coordinate ``j``: each grid value fixed, the others minimised
     (L-BFGS-B from the best point and from the previous grid value's solution)."""
     from scipy.optimize import minimize

@@ -117,7 +117,9 @@ def replay_counts(log: RunLog, theta: np.ndarray, extra_deadband_right_v: float)
     return out
 
 
-def _residuals(theta, logs, extra, fixed: dict[int, float]) -> np.ndarray:
+def _residuals(
+    theta: np.ndarray, logs: list[RunLog], extra: float, fixed: dict[int, float]
+) -> np.ndarray:
     full = _full(theta, fixed)
     parts = []
     for log in logs:
@@ -170,7 +172,9 @@ def _start(logs: list[RunLog], robot: RobotSpec) -> np.ndarray:
     )
 
 
-def _solve(logs, robot, start, fixed):
+def _solve(
+    logs: list[RunLog], robot: RobotSpec, start: np.ndarray, fixed: dict[int, float]
+) -> tuple[np.ndarray, dict[int, float], np.ndarray]:
     from scipy.optimize import least_squares
 
     free = [i for i in range(len(MOTOR_PARAMETERS)) if i not in fixed]

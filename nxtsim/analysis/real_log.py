@@ -139,7 +139,15 @@ def _number(text: str) -> float:
         return np.nan
 
 
-def _arrays(folder, path, task, summary, rows, bumper_cols, robot) -> RunLog:
+def _arrays(
+    folder: Path,
+    path: Path,
+    task: Any,
+    summary: dict[str, Any],
+    rows: list[tuple[int, dict[str, str], int]],
+    bumper_cols: list[str],
+    robot: RobotSpec,
+) -> RunLog:
     """The columns of ``rows`` (line, row, action) as a :class:`RunLog`."""
     n = len(rows)
     s, sp, a = np.zeros(n, int), np.zeros(n, int), np.zeros(n, int)
@@ -163,7 +171,7 @@ def _arrays(folder, path, task, summary, rows, bumper_cols, robot) -> RunLog:
     )
 
 
-def _powers(task, a: np.ndarray) -> np.ndarray:
+def _powers(task: Any, a: np.ndarray) -> np.ndarray:
     return np.array([task.WHEEL_POWERS[int(x)] for x in a], dtype=float)
 
 
