@@ -91,10 +91,16 @@ def wheel_samples(
     """(|power|, loaded battery V, |speed| deg/s) per wheel from the steady steps of a log."""
     path = Path(steps_csv)
     out: dict[str, list[tuple[int, float, float]]] = {"left": [], "right": []}
-    need = ("a", "battery_mv", "enc_left", "enc_right")
+    need = ("time_ms", "a", "battery_mv", "enc_left", "enc_right")
     steps = read_steps(path, need, error=ModelError, purpose="a learning run's calibration")
-    prev_a = None
+    prev_a, prev_t = None, None
     for line, row in steps:
+        try:  # a step lasts from the row before to this one (wander-2's sonar read varies it)
+            t = int(row["time_ms"])
+            window_ms = t - prev_t if prev_t is not None and t > prev_t else step_ms
+        except ValueError:
+            t, window_ms = None, step_ms
+        prev_t = t
         try:
             a = int(row["a"].lstrip("a"))
         except ValueError:
@@ -113,7 +119,7 @@ def wheel_samples(
                 ("right", wheel_powers[a][1], row["enc_right"]),
             ):
                 if power:
-                    out[side].append((abs(power), volts, abs(int(enc)) * 1000.0 / step_ms))
+                    out[side].append((abs(power), volts, abs(int(enc)) * 1000.0 / window_ms))
         prev_a = a
     return out
 

@@ -53,7 +53,7 @@ CONTACT_BOX: dict[str, tuple[float, float, bool]] = {
     "wheel_mu": (0.3, 1.8, True),
     "bumper_overlap_cm": (0.3, 5.0, False),  # > 0: sensing divides by the spacing
 }
-MIN_CONTACT_STEPS = 60  # steps begun in contact below which the contact numbers keep defaults
+MIN_CONTACT_STEPS = 150  # steps begun in contact below which the contact numbers keep defaults
 PIN_SHARE = 0.5  # a 95 % profile interval covering more of the box leaves the parameter unpinned
 CHI2_95 = 3.841  # chi-square quantile, 1 degree of freedom
 REFINE_HALF = 0.2  # half-width of the refining box (in box coordinates)
@@ -179,6 +179,10 @@ def _optimise(
         u = np.array([fixed.get(i, 0.0) for i in range(len(box))])
         u[free] = x
         return u
+
+    if not free:  # every coordinate fixed: nothing to search
+        u = full(np.zeros(0))
+        return u, sur.nll(u, log)
 
     res = differential_evolution(
         lambda x: sur.nll(full(x), log), [tuple(box[i]) for i in free], seed=seed, tol=1e-7,

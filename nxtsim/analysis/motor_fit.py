@@ -92,13 +92,13 @@ def _lag(speed: float, target: float, tau: float, ms: float) -> tuple[float, flo
 def replay_counts(log: RunLog, theta: np.ndarray, extra_deadband_right_v: float) -> np.ndarray:
     """(n, 2) the encoder increase of every row of ``log`` under the motor figures ``theta``.
 
-    A step lasts the log's period W; its command takes effect ``latency`` ms into it (the link's
-    delay: the encoders are sampled at the step's start, the command follows), so the previous
-    command runs until then."""
+    A step lasts its row's window (:attr:`RunLog.window_ms`); its command takes effect
+    ``latency`` ms into it (the link's delay: the encoders are sampled at the step's start, the
+    command follows), so the previous command runs until then."""
     k_l, k_r, tau_on, tau_brake, deadband, latency = (float(x) for x in theta)
     powers = log.wheel_powers()
-    w = log.period_ms
-    late, rest = min(latency, w), max(w - latency, 0.0)
+    late = np.minimum(latency, log.window_ms).tolist()
+    rest = np.maximum(log.window_ms - latency, 0.0).tolist()
     out = np.zeros((len(powers), 2))
     for side, k, dead in ((0, k_l, deadband), (1, k_r, deadband + extra_deadband_right_v)):
         p = powers[:, side]
@@ -109,10 +109,10 @@ def replay_counts(log: RunLog, theta: np.ndarray, extra_deadband_right_v: float)
         speed, target, tau = 0.0, 0.0, tau_brake
         for i in range(len(p)):
             turned = 0.0
-            if late > 0.0:
-                turned, speed = _lag(speed, target, tau, late)
+            if late[i] > 0.0:
+                turned, speed = _lag(speed, target, tau, late[i])
             target, tau = targets[i], taus[i]
-            more, speed = _lag(speed, target, tau, rest)
+            more, speed = _lag(speed, target, tau, rest[i])
             column[i] = turned + more
     return out
 
@@ -158,7 +158,7 @@ def _start(logs: list[RunLog], robot: RobotSpec) -> np.ndarray:
             same = np.r_[False, log.a[1:] == log.a[:-1]] & log.fresh & (p > 0)
             v_eff = p / 100.0 * log.battery_v - robot.motor_deadband_v
             ok = same & (v_eff > 0.2)
-            speed = np.abs(log.enc[:, side]) * 1000.0 / log.period_ms
+            speed = np.abs(log.enc[:, side]) * 1000.0 / log.window_ms
             ratios += list(speed[ok] / v_eff[ok])
         ks.append(float(np.median(ratios)) if ratios else robot.motor_speed_per_volt_dps)
     return np.array(

@@ -48,6 +48,8 @@ class RunLog:
     battery_open_v: float  # the battery's open-circuit voltage at the log's start (V)
     battery_readings: int  # rows with a new battery reading
     period_ms: float  # the median time between rows (the step and the loop's own time)
+    window_ms: np.ndarray  # each row's encoder window: its time since the row before (simulated
+    #                       log; a real brick's clock jitters with the link: the median period)
 
     @property
     def real(self) -> bool:
@@ -76,33 +78,48 @@ def _label(text: str, prefix: str, path: Path, line: int, column: str) -> int:
 
 
 def _summary(folder: Path) -> dict[str, Any]:
-    path = folder / "summary.json"
+    """The run's summary.json; for an interrupted run (steps.csv but no summary.json) its
+    run.json, saying so on stderr. Read through the run-folder reader: a link out of the folder,
+    a pipe or a device is refused, never followed or waited on."""
+    import sys
+
+    from nxtsim.files import read_run_folder_text, short_path
+
+    shown = short_path(folder)
+    name = "summary.json"
+    text = read_run_folder_text(folder, name, "run summary", CalibrationError)
+    if text is None:
+        name = "run.json"
+        text = read_run_folder_text(folder, name, "run options", CalibrationError)
+        if text is None:
+            raise CalibrationError(
+                f"{shown}: no summary.json: calibrate needs the run's summary (the task and its "
+                "wheel powers); give the folder nxtsim run wrote"
+            )
+        print(f"{shown}: an interrupted run (steps.csv but no summary.json): calibrating from "
+              "the steps it logged", file=sys.stderr)  # fmt: skip
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise CalibrationError(
-            f"{folder}: no summary.json: calibrate needs the run's summary (the task and its "
-            "wheel powers); give the folder nxtsim run wrote"
-        ) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise CalibrationError(f"{path}: not a readable run summary ({exc})") from None
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CalibrationError(f"{shown}/{name}: not a readable run summary ({exc})") from None
     if not isinstance(data, dict):
-        raise CalibrationError(f"{path}: expected a JSON object")
+        raise CalibrationError(f"{shown}/{name}: expected a JSON object")
     return data
 
 
 def read_run(folder: str | Path, robot: RobotSpec | None = None) -> RunLog:
     """The run in ``folder`` (its steps.csv and summary.json), checked for what calibration needs."""
+    from nxtsim.files import run_folder_file, short_path
     from nxtsim.tasks.recorded import task_of_run
 
     folder = Path(folder)
     if not folder.is_dir():
-        raise CalibrationError(f"{folder}: no such run folder")
-    path = folder / "steps.csv"
-    if not path.is_file():
+        raise CalibrationError(f"{short_path(folder)}: no such run folder")
+    path = run_folder_file(folder, "steps.csv", CalibrationError)  # a link out of it is refused
+    if path is None:
         raise CalibrationError(
-            f"{folder}: no steps.csv: not a run folder (nxtsim run writes steps.csv and "
-            "summary.json into its --out folder)"
+            f"{short_path(folder)}: no steps.csv: not a run folder (nxtsim run writes steps.csv "
+            "and summary.json into its --out folder)"
         )
     summary = _summary(folder)
     task = task_of_run(summary)
@@ -166,9 +183,14 @@ def _arrays(
         raise CalibrationError(f"{path}: column time_ms does not grow from row to row")
     fresh = ~pressed & np.isfinite(enc).all(axis=1)
     volts, open_v, readings = _battery(path, t, mv, _powers(task, a), robot)
+    window = np.full(n, period)
+    if str(summary.get("brick") or "sim") == "sim":  # exact times: each step's own length
+        window = np.diff(t, prepend=t[0] - period)
+        window = np.where(window > 0, window, period)
     return RunLog(
-        folder, task, summary, s, a, sp, enc, fresh, pressed, volts, open_v, readings, period
-    )
+        folder, task, summary, s, a, sp, enc, fresh, pressed, volts, open_v, readings, period,
+        window,
+    )  # fmt: skip
 
 
 def _powers(task: Any, a: np.ndarray) -> np.ndarray:

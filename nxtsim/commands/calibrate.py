@@ -17,8 +17,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "runs",
         nargs="+",
         metavar="RUN_DIR",
-        help="run folders (their steps.csv and summary.json), e.g. nxtsim run random_walk "
-        "--brick serial:DEV --steps 2500; several power levels also fit the deadband",
+        help="run folders (their steps.csv and summary.json; an interrupted run's steps.csv "
+        "will do), e.g. nxtsim run random_walk --brick serial:DEV --steps 2500; several power "
+        "levels also fit the deadband",
     )
     p.add_argument("--out", help="robot file to write (default: print it)")
     p.add_argument(
@@ -72,8 +73,11 @@ def run(args: argparse.Namespace) -> int:
 
     from nxtsim.analysis.calibration import CalibrationOptions, calibrate_runs, summary_json
     from nxtsim.analysis.calibration_report import plot_calibration, report_text, robot_toml
+    from nxtsim.atomic import check_output_file, write_atomic
 
     _check(args)
+    if args.out:
+        check_output_file(args.out, "--out")
     opts = CalibrationOptions(
         arena=args.arena,
         seed=args.seed,
@@ -90,12 +94,12 @@ def run(args: argparse.Namespace) -> int:
     where = Path(args.report_dir) if args.report_dir else (
         Path(args.out).parent if args.out else Path(args.runs[0])
     )  # fmt: skip
-    where.mkdir(parents=True, exist_ok=True)
-    (where / "calibration.txt").write_text(report, encoding="utf-8")
-    (where / "calibration.json").write_text(json.dumps(summary_json(cal), indent=1) + "\n")
-    png = plot_calibration(cal, where / "calibration.png")
     if args.out:
-        Path(args.out).write_text(toml, encoding="utf-8")
+        write_atomic(args.out, toml)  # first: the robot file is what the user asked for
+    where.mkdir(parents=True, exist_ok=True)
+    write_atomic(where / "calibration.txt", report)
+    write_atomic(where / "calibration.json", json.dumps(summary_json(cal), indent=1) + "\n")
+    png = plot_calibration(cal, where / "calibration.png")
     if args.json:
         print(json.dumps(summary_json(cal), indent=1))
         return 0
