@@ -168,16 +168,18 @@ def test_the_motors_are_recovered_and_too_few_contacts_keep_the_defaults(short_l
 @pytest.mark.slow
 def test_same_log_and_seed_give_the_same_file(tmp_path):
     log = tmp_path / "walk"
-    done = cli("run", "random_walk", "--steps", "1200", "--seed", "1", "--out", str(log),
+    done = cli("run", "random_walk", "--steps", "2500", "--seed", "1", "--out", str(log),
                "--no-plots")  # fmt: skip
     assert done.returncode == 0, done.stderr
     texts = []
     for k in range(2):
         out = tmp_path / f"fit{k}" / "robot.toml"
+        out.parent.mkdir()
         done = cli("calibrate", str(log), "--out", str(out), "--design", "16", "--sim-steps",
                    "1000", "--check-steps", "1000", "--jobs", str(k + 1), timeout=300)  # fmt: skip
         assert done.returncode == 0, done.stderr
         texts.append(out.read_text())
+    assert "bootstrap interval" in texts[0]  # the contact numbers were fitted
     assert texts[0] == texts[1]  # also whatever the number of worker processes
 
 
