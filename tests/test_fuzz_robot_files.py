@@ -80,3 +80,10 @@ def test_an_arena_at_the_documented_maximum_costs_what_a_small_one_does(tmp_path
     seconds, max_rss_kb = done.stdout.split()[-2:]
     assert float(seconds) < 10.0
     assert int(max_rss_kb) < 1_000_000  # under 1 GB (a plain run uses about 100 MB)
+
+
+def test_buttons_in_one_place_are_refused_by_name(tmp_path):
+    """``bumper_overlap_cm = 0`` put both buttons at the middle: the lever divided by zero."""
+    done = _run(tmp_path, "bumper_overlap_cm = 0\n")
+    _assert_clean(done)
+    assert done.returncode != 0 and "bumper_overlap_cm" in done.stderr

@@ -152,8 +152,14 @@ def run(args: argparse.Namespace) -> int:
         if not args.json and produced != [key]:
             for name in produced:
                 goal = PART_TARGETS.get(name)
-                note = "" if goal is None else (
-                    f" (target at most {goal:g})" + ("  ok" if out[name] <= goal else "  missed"))
+                note = (
+                    ""
+                    if goal is None
+                    else (
+                        f" (target at most {goal:g})"
+                        + ("  ok" if out[name] <= goal else "  missed")
+                    )
+                )
                 print(f"{name:<36} {out[name]:>14,.3f}{note}", flush=True)
         elif not args.json:
             _, _, _, target, unit = FIGURES[key]

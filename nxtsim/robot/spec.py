@@ -50,7 +50,9 @@ FIELD_RANGES: dict[str, FieldRange] = {
     "bumper_wing_cm": FieldRange(0.0, 15.0, _LEGO_CM),
     "bumper_tail_cm": FieldRange(0.0, 10.0, "short wings going back; " + _LEGO_CM),
     "bumper_wing_angle_deg": FieldRange(0.0, 90.0, "angled back from the bar"),
-    "bumper_overlap_cm": FieldRange(0.0, 10.0, "half-width of the zone pressing both sensors"),
+    "bumper_overlap_cm": FieldRange(
+        0.3, 10.0, "half the spacing of the two buttons (the bar's lever divides by it)"
+    ),
     "touch_force_n": FieldRange(0.05, 20.0, "the LEGO touch sensor clicks at about 1 N"),
     "caster_x_cm": FieldRange(-40.0, 40.0, _LEGO_CM),
     "sonar_x_cm": FieldRange(-40.0, 40.0, _LEGO_CM),
