@@ -33,6 +33,7 @@ __all__ = [
     "SHOWN_PATH_CHARS",
     "short_path",
     "os_reason",
+    "parse_json_object",
     "path_exists",
     "open_regular_file",
     "check_regular_file",
@@ -44,6 +45,7 @@ __all__ = [
     "parse_toml",
     "read_toml_file",
     "looks_like_path",
+    "parse_json_object",
 ]
 
 MAX_INPUT_BYTES = 4 * 1024 * 1024  # 4 MiB: the largest arena, robot or JSON file nxtsim reads
@@ -73,6 +75,20 @@ def os_reason(exc: OSError) -> str:
     if exc.errno == errno.ENOSPC:
         return "no space left on the device"
     return exc.strerror or str(exc)
+
+
+def parse_json_object(text: str, shown: str, error: type[NxtsimError]) -> dict[str, Any]:
+    """The JSON object ``text`` (a run folder's summary, options or checkpoint); ``error`` names
+    ``shown`` when it is not JSON or not an object."""
+    import json
+
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise error(f"{shown}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise error(f"{shown}: expected a JSON object, not a {type(data).__name__}")
+    return data
 
 
 def path_exists(path: str | Path, what: str, error: type[NxtsimError]) -> bool:

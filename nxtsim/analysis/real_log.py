@@ -14,7 +14,6 @@ turns a folder into arrays the fits use (:class:`RunLog`) and says clearly what 
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -83,7 +82,7 @@ def _summary(folder: Path) -> dict[str, Any]:
     a pipe or a device is refused, never followed or waited on."""
     import sys
 
-    from nxtsim.files import read_run_folder_text, short_path
+    from nxtsim.files import parse_json_object, read_run_folder_text, short_path
 
     shown = short_path(folder)
     name = "summary.json"
@@ -98,13 +97,7 @@ def _summary(folder: Path) -> dict[str, Any]:
             )
         print(f"{shown}: an interrupted run (steps.csv but no summary.json): calibrating from "
               "the steps it logged", file=sys.stderr)  # fmt: skip
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise CalibrationError(f"{shown}/{name}: not a readable run summary ({exc})") from None
-    if not isinstance(data, dict):
-        raise CalibrationError(f"{shown}/{name}: expected a JSON object")
-    return data
+    return parse_json_object(text, f"{shown}/{name}", CalibrationError)
 
 
 def read_run(folder: str | Path, robot: RobotSpec | None = None) -> RunLog:

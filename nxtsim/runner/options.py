@@ -10,7 +10,6 @@ the :class:`~nxtsim.learning.qlearning.Learner` of paper Fig. 1 (options overrid
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -201,7 +200,7 @@ def make_learner(cls: type, opts: RunOptions, rng):
 def resume_options(run_dir: str | Path) -> RunOptions:
     """The options of the run in ``run_dir`` (from its ``run.json``), each checked for its kind
     and range: a RunError names the file, the field, the value and what is allowed."""
-    from nxtsim.files import read_run_folder_text, short_path
+    from nxtsim.files import parse_json_object, read_run_folder_text, short_path
 
     path = Path(run_dir) / "run.json"
     text = read_run_folder_text(run_dir, "run.json", "run file", RunError)  # never via a link
@@ -209,12 +208,7 @@ def resume_options(run_dir: str | Path) -> RunOptions:
         raise RunError(
             f"{short_path(run_dir)}: not a run folder (no run.json): give the folder a run wrote"
         )
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise RunError(f"{path}: not valid JSON: {exc}") from None
-    if not isinstance(d, dict):
-        raise RunError(f"{path}: must hold a JSON object of run options, not a {type(d).__name__}")
+    d = parse_json_object(text, f"{path} (the run's options)", RunError)
     known = set(RunOptions.__dataclass_fields__)
     d = {k: v for k, v in d.items() if k in known}
     if isinstance(d.get("start"), list):

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from nxtsim.atomic import write_atomic
 from nxtsim.errors import RunError
-from nxtsim.files import short_path
+from nxtsim.files import os_reason, short_path
 
 __all__ = [
     "write_atomic",
@@ -30,13 +30,10 @@ __all__ = [
 
 
 def _reason(exc: OSError) -> str:
-    if exc.errno == errno.ENAMETOOLONG:
-        return "the path is longer than the system allows"
+    """:func:`nxtsim.files.os_reason`, in the words of a write."""
     if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
         return "no permission to write there (read-only)"
-    if exc.errno == errno.ENOSPC:
-        return "no space left on the device"
-    return exc.strerror or str(exc)
+    return os_reason(exc)
 
 
 def prepare_out_folder(out: Path) -> None:

@@ -4,7 +4,6 @@ rebuilt from the logged (s, a, R, s') when the task is a shipped one. No pygame 
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -13,7 +12,7 @@ import numpy as np
 
 from nxtsim.arena.model import Arena
 from nxtsim.errors import NxtsimError, RunError
-from nxtsim.files import read_run_folder_text, run_folder_file, short_path
+from nxtsim.files import parse_json_object, read_run_folder_text, run_folder_file, short_path
 from nxtsim.robot.spec import RobotSpec
 from nxtsim.ui.log_rows import LogSizes, read_log_rows
 
@@ -91,12 +90,7 @@ def _run_meta(run_dir: Path) -> dict[str, Any]:
         if text is None:
             continue
         p = short_path(run_dir / name)
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise RunError(f"{p}: cannot read: {exc}") from None
-        if not isinstance(data, dict):
-            raise RunError(f"{p}: expected a JSON object, got {type(data).__name__}")
+        data = parse_json_object(text, p, RunError)
         meta = {**data, **meta}
     return meta
 
