@@ -157,10 +157,16 @@ def run(args: argparse.Namespace) -> int:
                     if goal is None
                     else (
                         f" (target at most {goal:g})"
-                        + ("  ok" if out[name] <= goal else "  missed")
+                        + (
+                            "  ok"
+                            if isinstance(out[name], (int, float)) and out[name] <= goal
+                            else "  missed"
+                        )
                     )
                 )
-                print(f"{name:<36} {out[name]:>14,.3f}{note}", flush=True)
+                value = out[name]
+                shown = f"{value:>14,.3f}" if isinstance(value, (int, float)) else f"{value!s:>14}"
+                print(f"{name:<36} {shown}{note}", flush=True)
         elif not args.json:
             _, _, _, target, unit = FIGURES[key]
             value = out.get(key)
