@@ -12,8 +12,8 @@ Neither reads or writes Chipmunk's memory: every value goes through a declared C
 sensors follow the same path (:class:`~nxtsim.sim.sensing.CffiSensing` reads the arbiters through
 Chipmunk's functions). Before the first world uses ``"cffi"``, :func:`physics_path` steps a small
 body-and-joints system both ways, reads its contacts both ways, and compares the results bit for
-bit; if it differs, it warns once and every world of the
-process uses ``"pymunk"``. ``NXTSIM_PHYSICS=pymunk`` forces the public path (the tests use it to
+bit; if they differ, it warns once and every world of the process uses ``"pymunk"``.
+``NXTSIM_PHYSICS=pymunk`` forces the public path (the tests use it to
 show that both give the same ``steps.csv``).
 """
 
