@@ -80,6 +80,18 @@ class MotorFit:
             out["motor_deadband_v"] = round(v["motor_deadband_v"], 3)
         return out
 
+    def drift_cm_per_m(
+        self, power: int = 80, battery_v: float = 8.6, track_cm: float = 11.0
+    ) -> float:
+        """Sideways offset (cm, negative = right) after 1 m straight at ``power`` on a loaded
+        battery of ``battery_v``: the two wheels' fitted speeds make a circle of curvature
+        (v_r - v_l) / (mean v x track), and y = L^2 x curvature / 2."""
+        v = self.values
+        effective = power / 100 * battery_v - v["motor_deadband_v"]
+        v_l = v["motor_speed_per_volt_dps"] * effective
+        v_r = v["motor_speed_per_volt_right_dps"] * effective
+        return 100.0**2 * ((v_r - v_l) / (0.5 * (v_l + v_r))) / (2 * track_cm)
+
 
 def _lag(speed: float, target: float, tau: float, ms: float) -> tuple[float, float]:
     """(degrees turned, speed at the end) of the first-order lag run for ``ms`` ms."""

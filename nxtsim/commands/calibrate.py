@@ -107,6 +107,10 @@ def run(args: argparse.Namespace) -> int:
     if not args.out:
         print(toml, end="")
     print(f"report: {where / 'calibration.txt'}, {png}")
+    print(
+        f"drift: {cal.motors.drift_cm_per_m():+.1f} cm sideways per metre at power 80 "
+        "(negative = to the right)"
+    )
     if args.out:
         print(
             f"robot file: {args.out}; predict what this robot learns with "
