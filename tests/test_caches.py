@@ -19,7 +19,7 @@ PACKAGE = Path(nxtsim.__file__).parent
 def test_numba_caches_in_the_user_cache_folder_not_in_the_package(tmp_path):
     code = (
         "import os, nxtsim, numba\n"
-        "from nxtsim.learning import kernels\n"
+        "from nxtsim.learning import core\n"
         "print(os.environ['NUMBA_CACHE_DIR'])\n"
         "print(numba.config.CACHE_DIR)\n"
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import core_params
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -12,13 +13,8 @@ from nxtsim.analysis import vector_kernel
 from nxtsim.analysis.examples import random_model
 from nxtsim.analysis.model import value_iteration
 from nxtsim.analysis.vectorised import run_vectorised, simulate_scalar
-from nxtsim.learning.kernels import (
-    division_magic,
-    update_fixed,
-    update_fixed_magic,
-    update_fixed_unchecked,
-    update_fixed_wrapped,
-)
+from nxtsim.learning.core import division_magic, eq10, eq10_counted, eq10_wrapped
+from nxtsim.learning.fixedpoint import q_update_fixed
 from nxtsim.learning.qlearning import Decreasing, EpsilonGreedy, Greedy, LeastExplored
 
 U32 = st.integers(0, 2**32 - 1)
@@ -59,16 +55,21 @@ I32 = st.integers(-(2**31), 2**31 - 1)
 def test_update_by_multiplier_equals_update_by_division(q, r, v, alpha, gamma, bits, fp):
     half = 1 << (bits - 1)
     q, r, v = (((x + half) % (1 << bits)) - half for x in (q, r, v))  # values a table can hold
-    ref = update_fixed(q, r, v, alpha, gamma, fp, bits)
-    new, in_range = update_fixed_magic(q, r, v, alpha, gamma, fp, np.uint64(division_magic(fp)),
-                                       bits, True)  # fmt: skip
+    by_multiplier = core_params(fp=fp, bits=bits, gamma_fp=gamma)
+    by_division = by_multiplier._replace(fp_magic=np.uint64(0))
+    assert by_multiplier.fp_magic == division_magic(fp) != 0
+    new_q, events = q_update_fixed(q, r, v, alpha, gamma, fp, bits)  # the scalar reference
+    ref = (new_q, len(events))
+    assert eq10_counted(q, r, v, alpha, by_multiplier) == ref == eq10_counted(q, r, v, alpha,
+                                                                              by_division)  # fmt: skip
+    new, in_range = eq10(q, r, v, alpha, by_multiplier)
     if in_range:  # then the unchecked forms give the same value
-        assert (new, 0) == ref
-        unchecked = update_fixed_magic(q, r, v, alpha, gamma, fp, np.uint64(division_magic(fp)),
-                                       bits, False)  # fmt: skip
-        assert unchecked == (new, True) and update_fixed_unchecked(q, r, v, alpha, gamma, fp) == new
+        assert (new, 0) == ref and eq10(q, r, v, alpha, by_division) == (new, True)
+        for par in (by_multiplier, by_division):
+            assert eq10(q, r, v, alpha, par._replace(checked=False)) == (new, True)
     else:
-        assert update_fixed_wrapped(q, r, v, alpha, gamma, fp, bits) == ref
+        assert eq10_wrapped(q, r, v, alpha, by_multiplier) == ref
+        assert eq10_wrapped(q, r, v, alpha, by_division) == ref
 
 
 EXPLORATIONS = st.sampled_from([EpsilonGreedy(0.3), EpsilonGreedy(1.0), Greedy(),

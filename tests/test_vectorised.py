@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import core_params
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -11,16 +12,16 @@ from nxtsim.analysis.examples import illustrative_wander1_model, random_model, s
 from nxtsim.analysis.model import value_iteration
 from nxtsim.analysis.vectorised import learner_streams, run_vectorised, simulate_scalar
 from nxtsim.errors import ModelError
-from nxtsim.learning.fixedpoint import q_update_fixed
-from nxtsim.learning.kernels import (
+from nxtsim.learning.core import (
     KIND_EXPLOIT,
     KIND_EXPLORE,
     KIND_LEAST,
     choose,
+    eq10_counted,
     field_threshold,
     stream_word,
-    update_fixed,
 )
+from nxtsim.learning.fixedpoint import q_update_fixed
 from nxtsim.learning.policy import learned_at_step, policy_matches
 from nxtsim.learning.qlearning import (
     Decreasing,
@@ -39,7 +40,7 @@ KIND_NAMES = {KIND_EXPLOIT: "exploit", KIND_EXPLORE: "explore", KIND_LEAST: "lea
 @settings(max_examples=300, deadline=None)  # the first call loads the compiled kernel
 @given(I64, I64, I64, st.integers(0, 10000), st.integers(0, 10000), st.sampled_from([16, 32]))
 def test_compiled_update_equals_scalar_update(q, r, v, alpha, gamma, bits):
-    got, n_ov = update_fixed(q, r, v, alpha, gamma, 10000, bits)
+    got, n_ov = eq10_counted(q, r, v, alpha, core_params(gamma_fp=gamma, bits=bits))
     ref, events = q_update_fixed(q, r, v, alpha, gamma, 10000, bits)
     assert got == ref and n_ov == len(events)
 
@@ -53,8 +54,9 @@ def test_compiled_choice_equals_the_scalar_choice(eps, least, n_actions):
     for k in range(400):
         w = stream.next_word()
         assert int(stream_word(np.uint64(stream.key), k)) == w
-        a, kind = choose(np.uint64(w), 2, counts, 0, field_threshold(eps),
-                         field_threshold(least), n_actions)  # fmt: skip
+        par = core_params(n_actions=n_actions, explore_below=field_threshold(eps),
+                          least_below=field_threshold(least))  # fmt: skip
+        a, kind = choose(np.uint64(w), 2, counts, 0, par)
         ref, label = choose_action(selection_uniforms(w), exploration, 3, counts.tolist())
         assert a + 1 == ref and KIND_NAMES[kind] == label
         kinds.add(label)

@@ -36,9 +36,10 @@ import numpy as np
 
 from nxtsim.analysis import vector_kernel
 from nxtsim.analysis.model import FrequentistModel
+from nxtsim.analysis.vector_fixed_q import run_model_fixed_q
 from nxtsim.errors import ModelError
+from nxtsim.learning.core import Tables, learner_params, overflow_free
 from nxtsim.learning.fixedpoint import FP_DEFAULT, LONG_BITS, to_fixed
-from nxtsim.learning.kernels import division_magic, field_threshold, overflow_free
 from nxtsim.learning.qlearning import (
     AlphaSchedule,
     Constant,
@@ -196,10 +197,10 @@ def run_vectorised(
 
 
 def _alpha_tables(schedule: AlphaSchedule, steps: int, fp: int) -> tuple[np.ndarray, np.ndarray]:
-    """alpha of steps 0..steps (entry 0 unused) in fixed point and in float, for the schedules
-    that depend on the step alone."""
+    """alpha of steps 0..steps (entry 0 unused) in fixed point and in float (zeros for the
+    schedule that depends on the visits: the core takes 1/k there)."""
     if isinstance(schedule, InverseVisits):
-        return np.zeros(1, dtype=np.int64), np.zeros(1)
+        return np.zeros(steps + 1, dtype=np.int64), np.zeros(steps + 1)
     if isinstance(schedule, Constant):
         return (np.full(steps + 1, schedule.alpha_fixed(1, 1, fp), dtype=np.int64),
                 np.full(steps + 1, schedule.alpha(1, 1)))  # fmt: skip
@@ -208,23 +209,15 @@ def _alpha_tables(schedule: AlphaSchedule, steps: int, fp: int) -> tuple[np.ndar
     return np.asarray(fixed, dtype=np.int64), np.asarray(real, dtype=np.float64)
 
 
-def _outputs(N: int, S: int, A: int, fixed: bool, K: int) -> dict[str, np.ndarray]:
-    """The kernel's output arrays (the tables of the other arithmetic are a 1-row dummy)."""
-    nf, ni = (1, N) if fixed else (N, 1)
-    return dict(
-        Qi=np.zeros((ni, S, A), dtype=np.int64),
-        Qf=np.zeros((nf, S, A)),
-        V_i=np.zeros((ni, S), dtype=np.int64),
-        V_f=np.zeros((nf, S)),
-        policy=np.zeros((N, S), dtype=np.int64),
-        counts=np.zeros((N, S, A), dtype=np.int64),
-        n_ov=np.zeros(N, dtype=np.int64),
-        r_sum=np.zeros(N),
-        learned_at=np.zeros(N, dtype=np.int64),
-        final_ok=np.zeros(N, dtype=np.bool_),
-        curve_match=np.zeros((N, K)),
-        curve_reward=np.zeros((N, K)),
-    )
+def _outputs(N: int, S: int, A: int, fixed: bool, K: int) -> vector_kernel.Outputs:
+    """The loops' output arrays (the tables of the other arithmetic are one-entry dummies)."""
+    n_fp, n_f = (N, 1) if fixed else (1, N)
+    tables = Tables(np.zeros(n_fp * S * A, dtype=np.int64), np.zeros(n_f * S * A),
+                    np.zeros(n_fp * S, dtype=np.int64), np.zeros(n_f * S),
+                    np.zeros(N * S, dtype=np.int64), np.zeros(N * S * A, dtype=np.int64))  # fmt: skip
+    return vector_kernel.Outputs(tables, np.zeros(N, dtype=np.int64), np.zeros(N),
+                                 np.zeros(N, dtype=np.int64), np.zeros(N, dtype=np.bool_),
+                                 np.zeros((N, K)), np.zeros((N, K)))  # fmt: skip
 
 
 def _checked(probe: Learner, rtab_i: np.ndarray) -> bool:
@@ -235,61 +228,72 @@ def _checked(probe: Learner, rtab_i: np.ndarray) -> bool:
     return not overflow_free(r_abs, al_max, probe.gamma_fp, fp, probe.bits)
 
 
-def _run(model, ids, seed, probe: Learner, steps, start_state, expected, record_every, specialised):
-    """Arrange the inputs of the compiled loop, run it, and wrap its outputs. The loop takes the
-    learners ``LANES`` at a time: up to ``LANES - 1`` copies of the last one pad them, and their
-    rows are dropped."""
-    n_real = len(ids)
-    ids = np.concatenate([ids, np.repeat(ids[-1:], -n_real % vector_kernel.LANES)])
-    N, S, A = len(ids), model.n_states, model.n_actions
-    fixed, fp = probe.fixed, probe.fp
-    rmean = np.ascontiguousarray(model.reward_mean.reshape(-1), dtype=np.float64)
-    rtab_i = np.asarray([to_fixed(x, fp) for x in rmean] if fixed else [0], dtype=np.int64)
+def _model_arrays(model: FrequentistModel, probe: Learner) -> vector_kernel.ModelArrays:
+    S, A, fp = model.n_states, model.n_actions, probe.fp
+    reward = np.ascontiguousarray(model.reward_mean.reshape(-1), dtype=np.float64)
+    reward_fp = np.asarray([to_fixed(x, fp) for x in reward] if probe.fixed else
+                           np.zeros(reward.shape[0]), dtype=np.int64)  # fmt: skip
     th = vector_kernel.thresholds(np.cumsum(model.T, axis=2).reshape(S * A, S)[:, : S - 1])
-    start_th = vector_kernel.thresholds(np.cumsum(model.state_distribution))
-    alpha_i, alpha_f = _alpha_tables(probe.alpha_schedule, steps, fp)
+    buckets, shift = vector_kernel.bucket_table(th)
+    return vector_kernel.ModelArrays(th.reshape(-1), vector_kernel.thresholds(np.cumsum(
+        model.state_distribution)), buckets, shift, reward_fp, reward)  # fmt: skip
+
+
+def _plan(probe: Learner, seed, ids, steps, start_state, expected, record_every):
+    S, A = probe.n_states, probe.n_actions
+    alpha_fp, alpha = _alpha_tables(probe.alpha_schedule, steps, probe.fp)
     allowed = np.zeros((S, A), dtype=np.bool_)
     for si, acts in enumerate(expected or ()):
         for a_ in acts:
             allowed[si, int(a_) - 1] = True
+    return vector_kernel.RunPlan(
+        stream_keys(seed, ids, SELECTION), stream_keys(seed, ids, MODEL), steps,
+        -1 if start_state is None else int(start_state) - 1,
+        np.asarray(probe.initial_policy, dtype=np.int64) - 1, alpha_fp, alpha, allowed,
+        expected is not None, record_every)  # fmt: skip
+
+
+def _run(model, ids, seed, probe: Learner, steps, start_state, expected, record_every, specialised):
+    """Arrange the records of the compiled loops, run one, and wrap its outputs. The loops take
+    the learners ``LANES`` at a time: up to ``LANES - 1`` copies of the last one pad them, and
+    their rows are dropped."""
+    n_real = len(ids)
+    ids = np.concatenate([ids, np.repeat(ids[-1:], -n_real % vector_kernel.LANES)])
+    N, S, A = len(ids), model.n_states, model.n_actions
+    fixed = probe.fixed
+    arrays = _model_arrays(model, probe)
+    plan = _plan(probe, seed, ids, steps, start_state, expected, record_every)
     K = steps // record_every if record_every > 0 else 0
     out = _outputs(N, S, A, fixed, K)
-    ex = probe.exploration
-    magic = np.uint64(division_magic(fp))
-    inverse_visits = isinstance(probe.alpha_schedule, InverseVisits)
-    sarsa = probe.algorithm == "sarsa"
-    start_s = -1 if start_state is None else int(start_state) - 1
-    init_pol = np.asarray(probe.initial_policy, dtype=np.int64) - 1
-    keys = stream_keys(seed, ids, SELECTION), stream_keys(seed, ids, MODEL)
-    e0, e1 = field_threshold(ex.epsilon), field_threshold(ex.least_explored)
-    checked = fixed and _checked(probe, rtab_i)
-    exact_sums = steps * (int(np.abs(rtab_i).max()) if fixed else 0) < 2**53  # integer sums ok
-    if specialised and fixed and not sarsa and not inverse_visits and magic != 0 and exact_sums:
-        # the common configuration has a loop of its own (the same outputs, faster)
-        vector_kernel.run_model_fixed_q(
-            *keys, th, *vector_kernel.bucket_table(th), start_th, start_s, rtab_i, init_pol, fp,
-            magic, probe.bits, checked, probe.gamma_fp, alpha_i, e0, e1, steps, allowed,
-            expected is not None, record_every,
-            **{k: v for k, v in out.items() if k not in ("Qf", "V_f")},
-        )  # fmt: skip
+    par = learner_params(probe, checked=fixed and _checked(probe, arrays.reward_fp))
+    exact_sums = steps * int(np.abs(arrays.reward_fp).max()) < 2**53  # integer sums ok
+    common = fixed and not par.sarsa and not par.inverse_visits and par.fp_magic != 0
+    if specialised and common and exact_sums:  # a loop of its own: the same outputs, faster
+        run_model_fixed_q(par, arrays, plan, out)
     else:
-        vector_kernel.run_model(
-            *keys, th, start_th, start_s, rtab_i, rmean, init_pol, fixed, fp, probe.bits,
-            checked, probe.gamma_fp, probe.gamma, inverse_visits, alpha_i, alpha_f, e0, e1, sarsa,
-            steps, allowed, expected is not None, record_every, **out,
-        )  # fmt: skip
-    out = {k: v[:n_real] if v.shape[0] == N else v for k, v in out.items()}
+        vector_kernel.run_model(par, arrays, plan, out, vector_kernel.lanes_for(S))
+    return _result(out, ids[:n_real], probe, steps, plan, (N, S, A), n_real)
+
+
+def _result(out, ids, probe: Learner, steps, plan, shape, n_real) -> VectorResult:
+    N, S, A = shape
+    fixed, fp, tab = probe.fixed, probe.fp, out.tables
+    q = (tab.q_fp if fixed else tab.q).reshape(N, S, A)[:n_real]
+    v = (tab.v_fp if fixed else tab.v).reshape(N, S)[:n_real]
     res = VectorResult(
-        ids=ids[:n_real], arithmetic=probe.arithmetic, fp=fp,
-        q_raw=out["Qi"] if fixed else out["Qf"], v_raw=out["V_i"] if fixed else out["V_f"],
-        policy=out["policy"] + 1, exploration_counts=out["counts"], overflow_count=out["n_ov"],
-        reward_total=out["r_sum"] / fp if fixed else out["r_sum"], steps=steps,
+        ids=ids, arithmetic=probe.arithmetic, fp=fp, q_raw=q, v_raw=v,
+        policy=tab.policy.reshape(N, S)[:n_real] + 1,
+        exploration_counts=tab.counts.reshape(N, S, A)[:n_real],
+        overflow_count=out.overflows[:n_real],
+        reward_total=out.reward_sum[:n_real] / fp if fixed else out.reward_sum[:n_real],
+        steps=steps,
     )  # fmt: skip
-    if expected is not None:
-        res.learned_at, res.final_match = out["learned_at"], out["final_ok"]
-    if record_every > 0:
-        res.curve_steps = np.arange(1, K + 1, dtype=np.int64) * record_every
-        res.curve_reward = out["curve_reward"]
-        if expected is not None:
-            res.curve_match = out["curve_match"]
+    if plan.track:
+        res.learned_at, res.final_match = out.learned_at[:n_real], out.final_ok[:n_real]
+    if plan.record_every > 0:
+        K = out.curve_reward.shape[1]
+        res.curve_steps = np.arange(1, K + 1, dtype=np.int64) * plan.record_every
+        res.curve_reward = out.curve_reward[:n_real]
+        if plan.track:
+            res.curve_match = out.curve_match[:n_real]
     return res

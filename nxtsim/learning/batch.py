@@ -2,7 +2,7 @@
 
 :class:`BatchLearner` holds the tables of N scalar :class:`~nxtsim.learning.qlearning.Learner`s
 (same parameters, each its own random stream) in arrays, and does Fig. 1's choice and update for
-all N at once with the compiled pieces of :mod:`nxtsim.learning.kernels`. Learner n reads word
+all N at once with the compiled learner core (:mod:`nxtsim.learning.core`). Learner n reads word
 ``position[n]`` of its own stream per choice, exactly as the scalar learner reads its own, and the
 update is eq. (10) or (9) with the scalar rules for V(s), Policy(s), the visit counts and the
 alpha schedule; so learner n is bit for bit the scalar learner it was built from (the tests
@@ -14,80 +14,90 @@ the summary, the Octave log or a checkpoint). The batched physics runs
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from nxtsim.errors import RunError
-from nxtsim.learning.fixedpoint import q_update_fixed_terms, to_fixed
-from nxtsim.learning.kernels import (
+from nxtsim.learning.core import (
     KIND_EXPLOIT,
     KIND_EXPLORE,
+    LearnerParams,
+    Tables,
     choose,
-    field_threshold,
-    greedy_after,
+    learner_params,
     stream_word,
-    update_fixed,
-    update_float,
+    update_cell,
 )
+from nxtsim.learning.fixedpoint import q_update_fixed_terms, to_fixed
 from nxtsim.learning.qlearning import (
     EXPLOIT,
     EXPLORE,
     LEAST_EXPLORED,
-    InverseVisits,
     Learner,
 )
 
-__all__ = ["BatchLearner"]
+__all__ = ["BatchLearner", "Streams", "Transitions", "Outcomes"]
 
 KIND_LABELS = {KIND_EXPLOIT: EXPLOIT, KIND_EXPLORE: EXPLORE}  # else LEAST_EXPLORED
 
 
-@njit(cache=True)
-def _select(keys, position, policy, counts, s, e0, e1, out_a, out_kind):
-    """Choose for every learner n in state ``s[n]`` (0-based), reading word ``position[n]``."""
-    N, A = counts.shape[0], counts.shape[2]
-    flat = counts.reshape(-1)
-    for n in range(N):
-        out_a[n], out_kind[n] = choose(stream_word(keys[n], position[n]), policy[n, s[n]], flat,
-                                       (n * counts.shape[1] + s[n]) * A, e0, e1, A)  # fmt: skip
-        position[n] += 1
+class Streams(NamedTuple):
+    """The learners' selection streams: learner n reads word ``position[n]`` of ``key[n]``."""
+
+    key: np.ndarray  # uint64
+    position: np.ndarray  # int64, advanced by one per choice
+
+
+class Transitions(NamedTuple):
+    """One step's (s, a, r, s', a_next) of every learner (0-based states and actions)."""
+
+    s: np.ndarray
+    a: np.ndarray
+    r_fp: np.ndarray  # int64, the reward in fixed point (unused in float)
+    r: np.ndarray  # float64, the reward in reward units
+    sp: np.ndarray
+    a_next: np.ndarray  # SARSA's next actions (unused in Q-learning)
+
+
+class Outcomes(NamedTuple):
+    """What one update did, per learner (see :class:`~nxtsim.learning.core.CellUpdate`)."""
+
+    alpha: np.ndarray  # float64, the alpha used
+    overflows: np.ndarray  # int64
+    changed: np.ndarray  # bool, whether Policy(s) moved
+    q_before_fp: np.ndarray  # int64 (fixed point only)
+    target_fp: np.ndarray  # int64 (fixed point only)
+    q_after: np.ndarray  # float64, Q(s, a) after in reward units
 
 
 @njit(cache=True)
-def _update(Qi, Qf, V_i, V_f, policy, counts, freq, s, a, sp, a_next, sarsa, r_i, r_f, fixed,
-            alpha_i, alpha_f, inverse_visits, gamma_fp, gamma, fp, bits, out_alpha, out_ov,
-            out_changed, out_fixed, out_float):  # fmt: skip
-    """Eq. (10) or (9) for every learner n on (s[n], a[n], r[n], sp[n]) (0-based), then V(s),
-    Policy(s), the counts; the alpha used, the overflow count and whether Policy(s) moved; and
-    Q(s, a) before, the target and Q(s, a) after (fixed point: ``out_fixed[:, n]``) or Q(s, a)
-    after (float: ``out_float[n]``)."""
-    N, A = counts.shape[0], counts.shape[2]
-    qi, qf = Qi.reshape(-1), Qf.reshape(-1)
-    for n in range(N):
-        si, ai, ki = s[n], a[n], sp[n]
-        visits = counts[n, si, ai] + 1
-        counts[n, si, ai] = visits
-        freq[n, si, ai, ki] += 1
-        base = (n * counts.shape[1] + si) * A
-        if fixed:
-            al = fp // visits if inverse_visits else alpha_i
-            target = Qi[n, ki, a_next[n]] if sarsa else V_i[n, ki]
-            out_fixed[0, n], out_fixed[1, n] = Qi[n, si, ai], target
-            new, ov = update_fixed(Qi[n, si, ai], r_i[n], target, al, gamma_fp, fp, bits)
-            Qi[n, si, ai] = out_fixed[2, n] = new
-            V_i[n, si], p = greedy_after(qi, base, A, policy[n, si])
-            out_alpha[n] = al / fp
-            out_ov[n] = ov
-        else:
-            alf = 1.0 / visits if inverse_visits else alpha_f
-            target_f = Qf[n, ki, a_next[n]] if sarsa else V_f[n, ki]
-            Qf[n, si, ai] = out_float[n] = update_float(Qf[n, si, ai], r_f[n], target_f, alf,
-                                                         gamma)  # fmt: skip
-            V_f[n, si], p = greedy_after(qf, base, A, policy[n, si])
-            out_alpha[n] = alf
-        out_changed[n] = p != policy[n, si]
-        policy[n, si] = p
+def _select(streams, tab, par, s, action, kind):
+    """Choose for every learner n in state ``s[n]`` (0-based): ``action[n]``, ``kind[n]``."""
+    S, A = par.n_states, par.n_actions
+    for n in range(s.shape[0]):
+        word = stream_word(streams.key[n], streams.position[n])
+        action[n], kind[n] = choose(word, tab.policy[n * S + s[n]], tab.counts,
+                                    (n * S + s[n]) * A, par)  # fmt: skip
+        streams.position[n] += 1
+
+
+@njit(cache=True)
+def _update(tab, freq, par, step, alpha_fp, alpha, out):
+    """Fig. 1's update (:func:`~nxtsim.learning.core.update_cell`) of every learner n on its
+    transition ``step`` (0-based), with the step's alpha, and the frequentist counts ``freq``
+    (flat, ``((n * S + s) * A + a) * S + s'``); fills ``out``."""
+    S, A = par.n_states, par.n_actions
+    for n in range(step.s.shape[0]):
+        s, a, sp = step.s[n], step.a[n], step.sp[n]
+        freq[((n * S + s) * A + a) * S + sp] += 1
+        done = update_cell(tab, par, n, s, a, sp, step.a_next[n], step.r_fp[n], step.r[n],
+                           alpha_fp, alpha)  # fmt: skip
+        out.alpha[n], out.overflows[n] = done.alpha, done.overflows
+        out.changed[n] = done.policy_after != done.policy_before
+        out.q_before_fp[n], out.target_fp[n] = done.q_before_fp, done.target_fp
+        out.q_after[n] = done.q_after_fp / par.fp if par.fixed else done.q_after
 
 
 class BatchLearner:
@@ -116,11 +126,13 @@ class BatchLearner:
         self.keys = np.array([ln.rng.key for ln in learners], dtype=np.uint64)
         self.position = np.array([ln.rng.position for ln in learners], dtype=np.int64)
         self.overflow_events = [list(ln.overflow_events) for ln in learners]
-        ex = first.exploration
-        self.e0, self.e1 = field_threshold(ex.epsilon), field_threshold(ex.least_explored)
-        self.inverse = isinstance(first.alpha_schedule, InverseVisits)
-        self._dummy = np.zeros((1, self.S, self.A), dtype=np.float64 if self.fixed else np.int64)
-        self._dummy_v = np.zeros((1, self.S), dtype=self._dummy.dtype)
+        self.par: LearnerParams = learner_params(first)
+        self.streams = Streams(self.keys, self.position)
+        dummy = np.zeros(1, dtype=np.float64 if self.fixed else np.int64)  # the other arithmetic
+        flat_q, flat_v = self.Q.reshape(-1), self.V.reshape(-1)
+        q_fp, q = (flat_q, dummy) if self.fixed else (dummy, flat_q)
+        v_fp, v = (flat_v, dummy) if self.fixed else (dummy, flat_v)
+        self.tables = Tables(q_fp, q, v_fp, v, self.policy.reshape(-1), self.counts.reshape(-1))
         self._r_fixed: dict[float, int] = {}
         self._zeros = np.zeros(self.n, dtype=np.int64)  # read only: the unused int arguments
 
@@ -128,41 +140,33 @@ class BatchLearner:
         """(1-based actions, strategy labels) for the learners in states ``s`` (1-based)."""
         a = np.empty(self.n, dtype=np.int64)
         kind = np.empty(self.n, dtype=np.int64)
-        _select(self.keys, self.position, self.policy, self.counts, np.asarray(s, dtype=np.int64)
-                - 1, self.e0, self.e1, a, kind)  # fmt: skip
+        s0 = np.asarray(s, dtype=np.int64) - 1
+        _select(self.streams, self.tables, self.par, s0, a, kind)
         return a + 1, [KIND_LABELS.get(k, LEAST_EXPLORED) for k in kind.tolist()]
 
     def update(self, s, a, r, sp, a_next=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Fig. 1's update of every learner; returns (alpha used, Q(s, a) after in reward units,
         whether Policy(s) changed), one entry per learner."""
-        n = self.n
+        n, sarsa = self.n, self.par.sarsa
         s0, a0, sp0 = (np.asarray(x, dtype=np.int64) - 1 for x in (s, a, sp))
-        sarsa = self.algorithm == "sarsa"
         if sarsa and a_next is None:
             raise RunError("SARSA needs the next actions a_next in update()")
         an0 = np.asarray(a_next, dtype=np.int64) - 1 if sarsa else self._zeros
         r_f = np.asarray(r, dtype=np.float64)
-        self.step += 1
-        sched = self.template.alpha_schedule
-        alpha_i = 0 if self.inverse or not self.fixed else sched.alpha_fixed(self.step, 1, self.fp)
-        alpha_f = 0.0 if self.inverse or self.fixed else sched.alpha(self.step, 1)
         r_i = (np.array([self._to_fixed(x) for x in r_f.tolist()], dtype=np.int64) if self.fixed
                else self._zeros)  # fmt: skip
-        out_alpha, out_ov = np.empty(n), np.zeros(n, dtype=np.int64)
-        changed = np.empty(n, dtype=np.bool_)
-        out_fixed, out_float = np.empty((3, n), dtype=np.int64), np.empty(n)
-        Qi, Qf = (self.Q, self._dummy) if self.fixed else (self._dummy, self.Q)
-        Vi, Vf = (self.V, self._dummy_v) if self.fixed else (self._dummy_v, self.V)
-        _update(Qi, Qf, Vi, Vf, self.policy, self.counts, self.freq, s0, a0, sp0, an0, sarsa, r_i,
-                r_f, self.fixed, alpha_i, alpha_f, self.inverse, self.template.gamma_fp,
-                self.template.gamma, self.fp, self.template.bits, out_alpha, out_ov, changed,
-                out_fixed, out_float)  # fmt: skip
-        if not self.fixed:
-            return out_alpha, out_float, changed
-        for k in np.flatnonzero(out_ov):  # rare: the events in the scalar learner's words
-            self._record_overflows(int(k), int(out_fixed[0, k]), int(out_fixed[1, k]),
+        self.step += 1
+        sched, inverse = self.template.alpha_schedule, self.par.inverse_visits
+        alpha_fp = 0 if inverse or not self.fixed else sched.alpha_fixed(self.step, 1, self.fp)
+        alpha = 0.0 if inverse or self.fixed else sched.alpha(self.step, 1)
+        out = Outcomes(np.empty(n), np.zeros(n, dtype=np.int64), np.empty(n, dtype=np.bool_),
+                       np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), np.empty(n))  # fmt: skip
+        step = Transitions(s0, a0, r_i, r_f, sp0, an0)
+        _update(self.tables, self.freq.reshape(-1), self.par, step, alpha_fp, alpha, out)
+        for k in np.flatnonzero(out.overflows):  # rare: the events in the scalar learner's words
+            self._record_overflows(int(k), int(out.q_before_fp[k]), int(out.target_fp[k]),
                                    int(r_i[k]), s0, a0)  # fmt: skip
-        return out_alpha, out_fixed[2] / self.fp, changed
+        return out.alpha, out.q_after, out.changed
 
     def _to_fixed(self, r: float) -> int:
         got = self._r_fixed.get(r)
