@@ -170,7 +170,6 @@ def contact_study(
     given, replaces each step's program time (calibration gives each step the length the log's
     steps had).
     """
-    from nxtsim.learning.step import program_time_ms
     from nxtsim.sim.simulation import Simulation, child_rng
     from nxtsim.tasks.controller import QLearningController
     from nxtsim.tasks.registry import load_task
@@ -181,35 +180,9 @@ def contact_study(
 
         raise RunError(f"{task}: the contact study needs a Q-learning task (states and actions)")
     sim = Simulation(arena=arena, seed=seed, robot=dict(robot) if robot else None)
-    world, brick, controller = sim.world, sim.brick, cls()
-    controller.setup(brick)
-    rng = child_rng(seed, "contact-study")
-    step_ms = cls.STEP_TIME
-    pressed_visits = np.zeros((cls.N_STATES + 1, 2), dtype=int)  # [state] -> (pressed, visits)
-    raw = []
-    s = controller.observe_state(brick)
-    for _ in range(steps):
-        pressed = any(world.bumpers())
-        pressed_visits[s] += (int(pressed), 1)
-        contact = _contact_of(world) if pressed else None
-        before = sim.robot_pose()
-        a = int(rng.integers(1, cls.N_ACTIONS + 1))
-        read_ms = brick.read_time_ms
-        controller.execute_action(brick, a)
-        brick.wait(step_ms)
-        sp = controller.observe_state(brick)
-        freed = not any(world.bumpers())
-        controller.obtain_reward(brick, s, a, sp)
-        wait_ms = (
-            program_time_ms(controller, brick, read_ms)  # the loop's and reads' time
-            if program_ms is None
-            else program_ms
-        )
-        if wait_ms:
-            brick.wait(wait_ms)
-        if contact is not None:
-            raw.append((s, a, sp, freed, contact, before, sim.robot_pose()))
-        s = sp
+    world, controller = sim.world, cls()
+    pressed_visits, raw = _random_walk(sim, controller, steps, child_rng(seed, "contact-study"),
+                                       program_ms)  # fmt: skip
     contact_states = [
         i for i in range(1, cls.N_STATES + 1) if pressed_visits[i, 0] * 2 > pressed_visits[i, 1]
     ]
@@ -227,6 +200,38 @@ def contact_study(
             ContactSample(s, a, sp, freed, ys, inc, centre, (nx, ny), before, after)
         )
     return study
+
+
+def _random_walk(sim, controller, steps: int, rng, program_ms: int | None):
+    """``steps`` uniformly random actions of ``controller`` on ``sim``; returns (per state: the
+    steps begun with a bumper pressed and all the steps, the steps begun in contact)."""
+    from nxtsim.learning.step import program_time_ms
+
+    cls, world, brick = type(controller), sim.world, sim.brick
+    controller.setup(brick)
+    pressed_visits = np.zeros((cls.N_STATES + 1, 2), dtype=int)  # [state] -> (pressed, visits)
+    raw = []
+    s = controller.observe_state(brick)
+    for _ in range(steps):
+        pressed = any(world.bumpers())
+        pressed_visits[s] += (int(pressed), 1)
+        contact = _contact_of(world) if pressed else None
+        before = sim.robot_pose()
+        a = int(rng.integers(1, cls.N_ACTIONS + 1))
+        read_ms = brick.read_time_ms
+        controller.execute_action(brick, a)
+        brick.wait(cls.STEP_TIME)
+        sp = controller.observe_state(brick)
+        freed = not any(world.bumpers())
+        controller.obtain_reward(brick, s, a, sp)
+        # the loop's and reads' time, or the step's given program time
+        wait_ms = program_time_ms(controller, brick, read_ms) if program_ms is None else program_ms
+        if wait_ms:
+            brick.wait(wait_ms)
+        if contact is not None:
+            raw.append((s, a, sp, freed, contact, before, sim.robot_pose()))
+        s = sp
+    return pressed_visits, raw
 
 
 def _outline(spec) -> list[tuple[float, float]]:

@@ -198,45 +198,15 @@ def overflow_study(
     first (:func:`check_overflow_options`)."""
     check_overflow_options(fp, bits, alpha, r_max)
     hi = int_range(bits)[1]
-    rows = []
-    for g in gammas:
-        q_float, float_steps = converge_float(g, r_max, alpha, tol=1e-12 * r_max)
-        exact = converge_fixed(g, r_max, alpha, fp, bits=128)
-        lim, lim_name = _limit_terms(g, r_max, alpha, fp)
-        if exact["max_term"] >= lim:
-            biggest, biggest_name = exact["max_term"], exact["max_term_name"]
-        else:
-            biggest, biggest_name = lim, lim_name
-        brick = converge_fixed(g, r_max, alpha, fp, bits=bits, max_steps=max(exact["steps"], 1000))
-        q_fixed = exact["q"] / fp / r_max
-        rows.append(
-            {
-                "gamma": g,
-                "q_max": round(q_float / r_max, 6),
-                "q_max_paper": TABLE4_PAPER.get(g),
-                "float_steps": float_steps,
-                "q_fixed": round(q_fixed, 6),
-                "truncation_bias": round(q_float / r_max - q_fixed, 6),
-                "fixed_steps": exact["steps"],
-                "max_intermediate": int(biggest),
-                "max_intermediate_term": biggest_name,
-                "fits_32bit": bool(biggest <= int_range(32)[1]),
-                f"fits_{bits}bit": bool(biggest <= hi),
-                "brick_overflows": brick["overflows"],
-                "brick_first_overflow": brick["first_overflow"],
-                "brick_q_final": brick["q"] / fp,
-            }
-        )
+    rows = [_gamma_row(g, fp, bits, alpha, r_max) for g in gammas]
     # safe region: the largest gamma (R = r_max) for several FP, the largest reward per gamma
     grid = np.round(np.arange(0.5, 0.9995, 0.0005), 4)
     fp_rows = []
     for f in sorted({100, 1000, fp, 10000, 100000}):
         ok = [float(g) for g in grid if _fits(float(g), r_max, alpha, f, bits)]
         fp_rows.append({"fp": f, "max_gamma": max(ok) if ok else None})
-    r_rows = []
-    for g in gammas:
-        lim, _ = _limit_terms(g, 1.0, alpha, fp)
-        r_rows.append({"gamma": g, "max_reward": round(hi / lim, 4)})
+    r_rows = [{"gamma": g, "max_reward": round(hi / _limit_terms(g, 1.0, alpha, fp)[0], 4)}
+              for g in gammas]  # fmt: skip
     return {
         "fp": fp,
         "bits": bits,
@@ -251,6 +221,57 @@ def overflow_study(
             "max_gamma_by_fp": fp_rows,
             "max_reward_by_gamma": r_rows,
         },
+    }
+
+
+def _gamma_row(g: float, fp: int, bits: int, alpha: float, r_max: float) -> dict:
+    """Table 4's row of ``gamma = g``: the float and exact fixed-point limits, the largest
+    intermediate of eq. (10) on the way, and what a ``bits``-bit brick does."""
+    q_float, float_steps = converge_float(g, r_max, alpha, tol=1e-12 * r_max)
+    exact = converge_fixed(g, r_max, alpha, fp, bits=128)
+    lim, lim_name = _limit_terms(g, r_max, alpha, fp)
+    if exact["max_term"] >= lim:
+        biggest, biggest_name = exact["max_term"], exact["max_term_name"]
+    else:
+        biggest, biggest_name = lim, lim_name
+    brick = converge_fixed(g, r_max, alpha, fp, bits=bits, max_steps=max(exact["steps"], 1000))
+    q_fixed = exact["q"] / fp / r_max
+    return {
+        "gamma": g,
+        "q_max": round(q_float / r_max, 6),
+        "q_max_paper": TABLE4_PAPER.get(g),
+        "float_steps": float_steps,
+        "q_fixed": round(q_fixed, 6),
+        "truncation_bias": round(q_float / r_max - q_fixed, 6),
+        "fixed_steps": exact["steps"],
+        "max_intermediate": int(biggest),
+        "max_intermediate_term": biggest_name,
+        "fits_32bit": bool(biggest <= int_range(32)[1]),
+        f"fits_{bits}bit": bool(biggest <= int_range(bits)[1]),
+        "brick_overflows": brick["overflows"],
+        "brick_first_overflow": brick["first_overflow"],
+        "brick_q_final": brick["q"] / fp,
+    }
+
+
+def _self_loop(alpha: float, gamma: float, fp: int) -> dict:
+    """Fixed point and float on the single-state self-loop (R = 1): truncation's downward bias."""
+    from nxtsim.analysis.examples import single_state_model
+    from nxtsim.analysis.vectorised import run_vectorised
+    from nxtsim.learning.qlearning import Greedy
+
+    loop = single_state_model(1.0)
+    loop_steps = int(30 / (alpha * (1 - gamma)))
+    lx = run_vectorised(loop, loop_steps, n_learners=1, exploration=Greedy(), alpha=alpha,
+                        gamma=gamma, fp=fp)  # fmt: skip
+    lf = run_vectorised(loop, loop_steps, n_learners=1, exploration=Greedy(), alpha=alpha,
+                        gamma=gamma, arithmetic="float")  # fmt: skip
+    return {
+        "steps": loop_steps,
+        "q_fixed": float(lx.q[0, 0, 0]),
+        "q_float": float(lf.q[0, 0, 0]),
+        "limit": 1.0 / (1.0 - gamma),
+        "bias": float(lf.q[0, 0, 0] - lx.q[0, 0, 0]),
     }
 
 
@@ -270,10 +291,10 @@ def precision_study(
     Q difference measures both rounding and that divergence. ``model`` defaults to the
     illustrative wander-1 model. Also the downward bias of truncation on the self-loop. The
     options are checked first (:func:`check_precision_options`)."""
-    from nxtsim.analysis.examples import illustrative_wander1_model, single_state_model
+    from nxtsim.analysis.examples import illustrative_wander1_model
     from nxtsim.analysis.model import value_iteration
     from nxtsim.analysis.vectorised import run_vectorised
-    from nxtsim.learning.qlearning import EpsilonGreedy, Greedy
+    from nxtsim.learning.qlearning import EpsilonGreedy
 
     check_precision_options(steps, seeds, alpha, gamma, epsilon, fp)
     model = model if model is not None else illustrative_wander1_model()
@@ -286,12 +307,6 @@ def precision_study(
     sol = value_iteration(model, gamma)
     opt = np.array([[a in sol.policy_sets[s] for s, a in enumerate(p)] for p in fx.policy])
     optf = np.array([[a in sol.policy_sets[s] for s, a in enumerate(p)] for p in fl.policy])
-    loop = single_state_model(1.0)
-    loop_steps = int(30 / (alpha * (1 - gamma)))
-    lx = run_vectorised(loop, loop_steps, n_learners=1, exploration=Greedy(), alpha=alpha,
-                        gamma=gamma, fp=fp)  # fmt: skip
-    lf = run_vectorised(loop, loop_steps, n_learners=1, exploration=Greedy(), alpha=alpha,
-                        gamma=gamma, arithmetic="float")  # fmt: skip
     return {
         "model": model.provenance.get("source"),
         "steps": steps,
@@ -307,13 +322,7 @@ def precision_study(
         "policy_agreement": float(same_policy.mean()),
         "optimal_fixed": float(opt.all(axis=1).mean()),
         "optimal_float": float(optf.all(axis=1).mean()),
-        "self_loop": {
-            "steps": loop_steps,
-            "q_fixed": float(lx.q[0, 0, 0]),
-            "q_float": float(lf.q[0, 0, 0]),
-            "limit": 1.0 / (1.0 - gamma),
-            "bias": float(lf.q[0, 0, 0] - lx.q[0, 0, 0]),
-        },
+        "self_loop": _self_loop(alpha, gamma, fp),
     }
 
 

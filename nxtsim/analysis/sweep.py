@@ -116,6 +116,11 @@ def _grid_key(unit: dict) -> str:
     return unit_key({k: v for k, v in unit.items() if k != "seed_index"})
 
 
+#: the learner options of a sweep and their defaults (make_units)
+LEARNING_DEFAULTS = {"arithmetic": "fixed", "algorithm": "q", "alpha_schedule": "constant",
+                     "least_explored": 0.0}  # fmt: skip
+
+
 def make_units(
     kind: str,
     *,
@@ -128,15 +133,22 @@ def make_units(
     model: str | None = None,
     controller: str | None = None,
     arena: str = "A",
-    arithmetic: str = "fixed",
-    algorithm: str = "q",
-    alpha_schedule: str = "constant",
-    least_explored: float = 0.0,
     record_every: int = 0,
+    **learning,
 ) -> list[dict]:
-    """The units of a sweep, in grid order (alpha slowest, then gamma, epsilon, seed)."""
+    """The units of a sweep, in grid order (alpha slowest, then gamma, epsilon, seed).
+
+    ``learning`` may set the options of :data:`LEARNING_DEFAULTS` (``arithmetic``, ``algorithm``,
+    ``alpha_schedule``, ``least_explored``), the same for every unit."""
     if kind not in ("model", "physics"):
         raise RunError(f"sweep kind must be 'model' or 'physics', got {kind!r}")
+    unknown = sorted(set(learning) - set(LEARNING_DEFAULTS))
+    if unknown:
+        raise OptionError(unknown[0], f"is not a sweep option (those of the learner: "
+                          f"{', '.join(LEARNING_DEFAULTS)})", learning[unknown[0]])  # fmt: skip
+    opts = {**LEARNING_DEFAULTS, **learning}
+    arithmetic, algorithm = opts["arithmetic"], opts["algorithm"]
+    alpha_schedule, least_explored = opts["alpha_schedule"], opts["least_explored"]
     from nxtsim.runner.options import check_learning_parameters
 
     if seeds < 1:
@@ -149,27 +161,15 @@ def make_units(
     check_learning_parameters(
         arithmetic=arithmetic, algorithm=algorithm, alpha_schedule=alpha_schedule
     )
-    for g in gammas:
-        check_learning_parameters(gamma=g)
-    for a in alphas:
-        check_learning_parameters(alpha=a)
-    for e in epsilons:
-        check_learning_parameters(epsilon=e)
+    for name, values in (("gamma", gammas), ("alpha", alphas), ("epsilon", epsilons)):
+        for value in values:
+            check_learning_parameters(**{name: value})
     units = []
     for alpha, gamma, eps in itertools.product(alphas, gammas, epsilons):
-        base = {
-            "kind": kind,
-            "alpha": float(alpha),
-            "gamma": float(gamma),
-            "epsilon": float(eps),
-            "arithmetic": arithmetic,
-            "algorithm": algorithm,
-            "alpha_schedule": alpha_schedule,
-            "least_explored": float(least_explored),
-            "steps": int(steps),
-            "seeds": int(seeds),
-            "seed": int(seed),
-        }
+        base = dict(kind=kind, alpha=float(alpha), gamma=float(gamma), epsilon=float(eps),
+                    arithmetic=arithmetic, algorithm=algorithm, alpha_schedule=alpha_schedule,
+                    least_explored=float(least_explored), steps=int(steps), seeds=int(seeds),
+                    seed=int(seed))  # fmt: skip
         if kind == "model":
             units.append({**base, "model": str(model), "record_every": int(record_every)})
         else:

@@ -39,19 +39,22 @@ from nxtsim.analysis.model import FrequentistModel
 from nxtsim.analysis.vector_fixed_q import run_model_fixed_q
 from nxtsim.errors import ModelError
 from nxtsim.learning.core import Tables, learner_params, overflow_free
-from nxtsim.learning.fixedpoint import FP_DEFAULT, LONG_BITS, to_fixed
+from nxtsim.learning.fixedpoint import LONG_BITS, to_fixed
 from nxtsim.learning.qlearning import (
     AlphaSchedule,
     Constant,
-    EpsilonGreedy,
-    Exploration,
     InverseVisits,
     Learner,
-    alpha_from_dict,
 )
 from nxtsim.learning.streams import CounterStream, stream_keys, word_uniform
 
-__all__ = ["learner_streams", "simulate_scalar", "run_vectorised", "VectorResult"]
+__all__ = [
+    "LEARNER_PARAMETERS",
+    "learner_streams",
+    "simulate_scalar",
+    "run_vectorised",
+    "VectorResult",
+]
 
 SELECTION, MODEL = 0, 1  # the purposes of a learner's two streams (the last part of their keys)
 
@@ -139,6 +142,11 @@ class VectorResult:
         return [int(x) if x > 0 else None for x in self.learned_at]
 
 
+#: the scalar Learner's parameters that run_vectorised passes on (with the Learner's defaults)
+LEARNER_PARAMETERS = ("alpha", "gamma", "exploration", "arithmetic", "fp", "bits",
+                      "initial_policy", "algorithm")  # fmt: skip
+
+
 def run_vectorised(
     model: FrequentistModel,
     steps: int,
@@ -146,54 +154,43 @@ def run_vectorised(
     n_learners: int | None = None,
     ids: Sequence[int] | None = None,
     seed: int = 0,
-    alpha: float | AlphaSchedule = 0.02,
-    gamma: float = 0.9,
-    exploration: Exploration | None = None,
-    arithmetic: str = "fixed",
-    fp: int = FP_DEFAULT,
-    bits: int = LONG_BITS,
-    initial_policy: int | Sequence[int] = 1,
-    algorithm: str = "q",
     start_state: int | None = None,
     expected: Sequence[frozenset[int]] | None = None,
     record_every: int = 0,
     specialised: bool = True,
+    **learner,
 ) -> VectorResult:
     """Run learners ``ids`` (default ``range(n_learners)``) for ``steps`` steps on ``model``.
 
-    Parameters are those of :class:`~nxtsim.learning.qlearning.Learner`. With ``expected`` (sets
-    of acceptable 1-based actions per state, e.g. value iteration's ``policy_sets``) it also
-    tracks, per learner, ``learned_at_step`` and the final match; with ``record_every`` > 0 it
-    records learning curves every that many steps. ``specialised=False`` runs every configuration
-    through the general loop (the specialised one must give the same outputs; the tests check it).
+    ``learner`` holds the parameters of :class:`~nxtsim.learning.qlearning.Learner`
+    (:data:`LEARNER_PARAMETERS`: ``alpha``, ``gamma``, ``exploration``, ``arithmetic``, ``fp``,
+    ``bits``, ``initial_policy``, ``algorithm``; the Learner's defaults, epsilon-greedy 30 %).
+    With ``expected`` (sets of acceptable 1-based actions per state, e.g. value iteration's
+    ``policy_sets``) it also tracks, per learner, ``learned_at_step`` and the final match; with
+    ``record_every`` > 0 it records learning curves every that many steps.
+    ``specialised=False`` runs every configuration through the general loop (the specialised one
+    must give the same outputs; the tests check it).
     """
+    unknown = sorted(set(learner) - set(LEARNER_PARAMETERS))
+    if unknown:
+        raise ModelError(f"run_vectorised got unknown parameters {unknown}; the learner's are "
+                         f"{', '.join(LEARNER_PARAMETERS)}")  # fmt: skip
     if ids is None:
         if n_learners is None:
             raise ModelError("run_vectorised needs n_learners or ids")
         ids = range(int(n_learners))
+    arithmetic, bits = learner.get("arithmetic", "fixed"), learner.get("bits", LONG_BITS)
     if arithmetic not in ("fixed", "float"):
         raise ModelError(f"arithmetic must be 'fixed' or 'float', got {arithmetic!r}")
-    if algorithm not in ("q", "sarsa"):
-        raise ModelError(f"algorithm must be 'q' or 'sarsa', got {algorithm!r}")
+    if learner.get("algorithm", "q") not in ("q", "sarsa"):
+        raise ModelError(f"algorithm must be 'q' or 'sarsa', got {learner['algorithm']!r}")
     if arithmetic == "fixed" and not 2 <= bits <= 32:
         raise ModelError(f"the vectorised fixed point supports bits 2..32, got {bits}")
-    exploration = exploration if exploration is not None else EpsilonGreedy(0.3)
     # validate the remaining parameters exactly as the scalar learner does
-    probe = Learner(model.n_states, model.n_actions, alpha=alpha_from_dict(alpha), gamma=gamma,
-                    exploration=exploration, arithmetic=arithmetic, fp=fp, bits=bits,
-                    initial_policy=initial_policy, algorithm=algorithm, rng=0)  # fmt: skip
+    probe = Learner(model.n_states, model.n_actions, rng=0, **learner)
     ids_arr = np.asarray(list(ids), dtype=np.int64)
-    return _run(
-        model,
-        ids_arr,
-        seed,
-        probe,
-        int(steps),
-        start_state,
-        expected,
-        int(record_every),
-        bool(specialised),
-    )
+    return _run(model, ids_arr, seed, probe, int(steps), start_state, expected,
+                int(record_every), bool(specialised))  # fmt: skip
 
 
 def _alpha_tables(schedule: AlphaSchedule, steps: int, fp: int) -> tuple[np.ndarray, np.ndarray]:

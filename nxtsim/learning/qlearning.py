@@ -52,6 +52,7 @@ from nxtsim.learning.fixedpoint import (
     q_update_float,
     to_fixed,
 )
+from nxtsim.learning.record import UpdateRecord
 from nxtsim.learning.saved_state import (
     checked_sizes,
     checked_step,
@@ -93,40 +94,6 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------- learner
-class UpdateRecord:
-    """What one :meth:`Learner.update` did (the brick's step-by-step debug view).
-
-    ``q_before`` and ``q_after`` are Q(s, .) in reward units, converted when read (the debug view
-    reads the whole rows; the run loop reads ``q_sa``, the one entry of the action taken).
-    ``policy_changed`` is whether the update moved Policy(s)."""
-
-    __slots__ = ("step", "s", "a", "r", "sp", "a_next", "alpha", "overflows", "raw_before",
-                 "raw_after", "fp", "policy_changed")  # fmt: skip
-
-    def __init__(self, step: int, s: int, a: int, r: float, sp: int, a_next: int | None,
-                 raw_before: list, raw_after: list, alpha: float, overflows: list[dict],
-                 fp: int | None = None, policy_changed: bool = False):  # fmt: skip
-        self.step, self.s, self.a, self.r, self.sp, self.a_next = step, s, a, r, sp, a_next
-        self.raw_before, self.raw_after, self.alpha, self.overflows = (
-            raw_before, raw_after, alpha, overflows)  # fmt: skip
-        self.fp = fp  # the fixed-point scale of the raw rows, None for float rows
-        self.policy_changed = policy_changed
-
-    @property
-    def q_before(self) -> list[float]:
-        return [x / self.fp for x in self.raw_before] if self.fp else list(self.raw_before)
-
-    @property
-    def q_after(self) -> list[float]:
-        return [x / self.fp for x in self.raw_after] if self.fp else list(self.raw_after)
-
-    @property
-    def q_sa(self) -> float:
-        """Q(s, a) after the update, in reward units (``q_after[a - 1]``)."""
-        x = self.raw_after[self.a - 1]
-        return x / self.fp if self.fp else x
-
-
 class Learner:
     """The paper's Q-learner (Fig. 1; eq. (9) in float, eq. (10) in fixed point).
 
@@ -154,16 +121,7 @@ class Learner:
         algorithm: str = "q",
         rng: CounterStream | int | np.random.Generator | None = None,
     ):
-        if int(n_states) < 1 or int(n_actions) < 1:
-            raise RunError(f"n_states and n_actions must be >= 1, got {n_states}, {n_actions}")
-        if arithmetic not in ("fixed", "float"):
-            raise RunError(f"arithmetic must be 'fixed' or 'float', got {arithmetic!r}")
-        if algorithm not in ("q", "sarsa"):
-            raise RunError(f"algorithm must be 'q' or 'sarsa', got {algorithm!r}")
-        if not 0.0 <= float(gamma) < 1.0:
-            raise RunError(f"gamma must be in [0, 1), got {gamma!r}")
-        if int(fp) < 1 or not 2 <= int(bits) <= 64:
-            raise RunError(f"fp must be >= 1 and bits in 2..64, got fp={fp!r}, bits={bits!r}")
+        _check_parameters(n_states, n_actions, arithmetic, algorithm, gamma, fp, bits)
         self.n_states = int(n_states)
         self.n_actions = int(n_actions)
         self.alpha_schedule = alpha_from_dict(alpha)
@@ -173,25 +131,8 @@ class Learner:
         self.fp = int(fp)
         self.bits = int(bits)
         self.algorithm = algorithm
-        if isinstance(rng, CounterStream):
-            self.rng = rng
-        elif isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
-            self.rng = CounterStream(int(rng))
-        elif rng is None or isinstance(rng, np.random.Generator):
-            self.rng = CounterStream.from_generator(rng or np.random.default_rng())
-        else:
-            raise RunError(
-                f"rng must be a CounterStream, an integer key or a Generator, got {rng!r}"
-            )
-        if isinstance(initial_policy, (int, np.integer)):
-            pol = [int(initial_policy)] * self.n_states
-        else:
-            pol = [int(a) for a in initial_policy]
-        if len(pol) != self.n_states or not all(1 <= a <= self.n_actions for a in pol):
-            raise RunError(
-                f"initial_policy must be one action in 1..{self.n_actions} or one per state "
-                f"({self.n_states}), got {initial_policy!r}"
-            )
+        self.rng = _stream(rng)
+        pol = _initial_policy(initial_policy, self.n_states, self.n_actions)
         self.initial_policy = pol
         self.gamma_fp = to_fixed(self.gamma, self.fp)
         S, A = self.n_states, self.n_actions
@@ -401,3 +342,43 @@ class Learner:
             "overflow_events", lambda: [dict(e) for e in d.get("overflow_events", [])]
         )
         return learner
+
+
+def _check_parameters(n_states, n_actions, arithmetic, algorithm, gamma, fp, bits) -> None:
+    """A RunError naming the first of the learner's parameters that is out of range."""
+    if int(n_states) < 1 or int(n_actions) < 1:
+        raise RunError(f"n_states and n_actions must be >= 1, got {n_states}, {n_actions}")
+    if arithmetic not in ("fixed", "float"):
+        raise RunError(f"arithmetic must be 'fixed' or 'float', got {arithmetic!r}")
+    if algorithm not in ("q", "sarsa"):
+        raise RunError(f"algorithm must be 'q' or 'sarsa', got {algorithm!r}")
+    if not 0.0 <= float(gamma) < 1.0:
+        raise RunError(f"gamma must be in [0, 1), got {gamma!r}")
+    if int(fp) < 1 or not 2 <= int(bits) <= 64:
+        raise RunError(f"fp must be >= 1 and bits in 2..64, got fp={fp!r}, bits={bits!r}")
+
+
+def _stream(rng) -> CounterStream:
+    """The learner's random stream from a CounterStream, an integer key or a Generator (one
+    64-bit key drawn from it)."""
+    if isinstance(rng, CounterStream):
+        return rng
+    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
+        return CounterStream(int(rng))
+    if rng is None or isinstance(rng, np.random.Generator):
+        return CounterStream.from_generator(rng or np.random.default_rng())
+    raise RunError(f"rng must be a CounterStream, an integer key or a Generator, got {rng!r}")
+
+
+def _initial_policy(initial_policy, n_states: int, n_actions: int) -> list[int]:
+    """The 1-based initial policy of every state (one action, or one per state), checked."""
+    if isinstance(initial_policy, (int, np.integer)):
+        pol = [int(initial_policy)] * n_states
+    else:
+        pol = [int(a) for a in initial_policy]
+    if len(pol) != n_states or not all(1 <= a <= n_actions for a in pol):
+        raise RunError(
+            f"initial_policy must be one action in 1..{n_actions} or one per state "
+            f"({n_states}), got {initial_policy!r}"
+        )
+    return pol
