@@ -14,7 +14,6 @@ the summary, the Octave log or a checkpoint). The batched physics runs
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -24,11 +23,12 @@ from nxtsim.learning.core import (
     KIND_EXPLOIT,
     KIND_EXPLORE,
     LearnerParams,
-    Tables,
     choose,
     learner_params,
+    params_record,
     stream_word,
-    update_cell,
+    update_fixed,
+    update_float,
 )
 from nxtsim.learning.fixedpoint import q_update_fixed_terms, to_fixed
 from nxtsim.learning.qlearning import (
@@ -38,66 +38,55 @@ from nxtsim.learning.qlearning import (
     Learner,
 )
 
-__all__ = ["BatchLearner", "Streams", "Transitions", "Outcomes"]
+__all__ = ["BatchLearner", "TRANSITION", "OUTCOME"]
 
 KIND_LABELS = {KIND_EXPLOIT: EXPLOIT, KIND_EXPLORE: EXPLORE}  # else LEAST_EXPLORED
 
-
-class Streams(NamedTuple):
-    """The learners' selection streams: learner n reads word ``position[n]`` of ``key[n]``."""
-
-    key: np.ndarray  # uint64
-    position: np.ndarray  # int64, advanced by one per choice
-
-
-class Transitions(NamedTuple):
-    """One step's (s, a, r, s', a_next) of every learner (0-based states and actions)."""
-
-    s: np.ndarray
-    a: np.ndarray
-    r_fp: np.ndarray  # int64, the reward in fixed point (unused in float)
-    r: np.ndarray  # float64, the reward in reward units
-    sp: np.ndarray
-    a_next: np.ndarray  # SARSA's next actions (unused in Q-learning)
-
-
-class Outcomes(NamedTuple):
-    """What one update did, per learner (see :class:`~nxtsim.learning.core.CellUpdate`)."""
-
-    alpha: np.ndarray  # float64, the alpha used
-    overflows: np.ndarray  # int64
-    changed: np.ndarray  # bool, whether Policy(s) moved
-    q_before_fp: np.ndarray  # int64 (fixed point only)
-    target_fp: np.ndarray  # int64 (fixed point only)
-    q_after: np.ndarray  # float64, Q(s, a) after in reward units
+# The kernels below run once per step of a batch, so their data are numpy structured arrays (numba
+# reads a structured array's type in a few hundred nanoseconds; a named tuple costs microseconds).
+#: one step of one learner: (s, a, r, s', a_next), 0-based, the reward in fixed point and in float
+TRANSITION = np.dtype([("s", np.int64), ("a", np.int64), ("sp", np.int64), ("a_next", np.int64),
+                       ("r_fp", np.int64), ("r", np.float64)])  # fmt: skip
+#: what one update did to one learner (see nxtsim.learning.core.CellUpdate)
+OUTCOME = np.dtype([("alpha", np.float64), ("overflows", np.int64), ("changed", np.bool_),
+                    ("q_before_fp", np.int64), ("target_fp", np.int64), ("q_after", np.float64)])  # fmt: skip
 
 
 @njit(cache=True)
-def _select(streams, tab, par, s, action, kind):
-    """Choose for every learner n in state ``s[n]`` (0-based): ``action[n]``, ``kind[n]``."""
+def _select(key, position, policy, counts, params, s, action, kind):
+    """Choose for every learner n in state ``s[n]`` (0-based), reading word ``position[n]`` of
+    its stream ``key[n]``: ``action[n]``, ``kind[n]``."""
+    par = params[0]
     S, A = par.n_states, par.n_actions
     for n in range(s.shape[0]):
-        word = stream_word(streams.key[n], streams.position[n])
-        action[n], kind[n] = choose(word, tab.policy[n * S + s[n]], tab.counts,
-                                    (n * S + s[n]) * A, par)  # fmt: skip
-        streams.position[n] += 1
+        word = stream_word(key[n], position[n])
+        action[n], kind[n] = choose(word, policy[n * S + s[n]], counts, (n * S + s[n]) * A, par)
+        position[n] += 1
 
 
 @njit(cache=True)
-def _update(tab, freq, par, step, alpha_fp, alpha, out):
-    """Fig. 1's update (:func:`~nxtsim.learning.core.update_cell`) of every learner n on its
-    transition ``step`` (0-based), with the step's alpha, and the frequentist counts ``freq``
-    (flat, ``((n * S + s) * A + a) * S + s'``); fills ``out``."""
+def _update(q_fp, v_fp, q, v, counts, policy, freq, params, steps, alpha_fp, alpha, out):
+    """Fig. 1's update (:func:`~nxtsim.learning.core.update_fixed` or ``update_float``, on the
+    arithmetic's flat Q and V; the other's are dummies) of every learner n on its transition ``steps[n]``, with the step's
+    alpha, and its frequentist counts ``freq`` (flat, ``((n * S + s) * A + a) * S + s'``);
+    fills ``out[n]``."""
+    par = params[0]
     S, A = par.n_states, par.n_actions
-    for n in range(step.s.shape[0]):
-        s, a, sp = step.s[n], step.a[n], step.sp[n]
+    for n in range(steps.shape[0]):
+        st = steps[n]
+        s, a, sp = st.s, st.a, st.sp
         freq[((n * S + s) * A + a) * S + sp] += 1
-        done = update_cell(tab, par, n, s, a, sp, step.a_next[n], step.r_fp[n], step.r[n],
-                           alpha_fp, alpha)  # fmt: skip
-        out.alpha[n], out.overflows[n] = done.alpha, done.overflows
-        out.changed[n] = done.policy_after != done.policy_before
-        out.q_before_fp[n], out.target_fp[n] = done.q_before_fp, done.target_fp
-        out.q_after[n] = done.q_after_fp / par.fp if par.fixed else done.q_after
+        if par.fixed:
+            done = update_fixed(q_fp, v_fp, counts, policy, par, n, s, a, sp, st.a_next, st.r_fp,
+                                alpha_fp)  # fmt: skip
+            q_after = done.q_after_fp / par.fp
+        else:
+            done = update_float(q, v, counts, policy, par, n, s, a, sp, st.a_next, st.r, alpha)
+            q_after = done.q_after
+        o = out[n]
+        o.alpha, o.overflows, o.q_after = done.alpha, done.overflows, q_after
+        o.changed = done.policy_after != done.policy_before
+        o.q_before_fp, o.target_fp = done.q_before_fp, done.target_fp
 
 
 class BatchLearner:
@@ -127,46 +116,47 @@ class BatchLearner:
         self.position = np.array([ln.rng.position for ln in learners], dtype=np.int64)
         self.overflow_events = [list(ln.overflow_events) for ln in learners]
         self.par: LearnerParams = learner_params(first)
-        self.streams = Streams(self.keys, self.position)
+        self._params = params_record(self.par)
         dummy = np.zeros(1, dtype=np.float64 if self.fixed else np.int64)  # the other arithmetic
-        flat_q, flat_v = self.Q.reshape(-1), self.V.reshape(-1)
-        q_fp, q = (flat_q, dummy) if self.fixed else (dummy, flat_q)
-        v_fp, v = (flat_v, dummy) if self.fixed else (dummy, flat_v)
-        self.tables = Tables(q_fp, q, v_fp, v, self.policy.reshape(-1), self.counts.reshape(-1))
+        q, v = self.Q.reshape(-1), self.V.reshape(-1)
+        fixed_qv, float_qv = ((q, v), (dummy, dummy)) if self.fixed else ((dummy, dummy), (q, v))
+        self._flat = (*fixed_qv, *float_qv, self.counts.reshape(-1), self.policy.reshape(-1))
         self._r_fixed: dict[float, int] = {}
-        self._zeros = np.zeros(self.n, dtype=np.int64)  # read only: the unused int arguments
 
     def select(self, s: np.ndarray) -> tuple[np.ndarray, list[str]]:
         """(1-based actions, strategy labels) for the learners in states ``s`` (1-based)."""
         a = np.empty(self.n, dtype=np.int64)
         kind = np.empty(self.n, dtype=np.int64)
         s0 = np.asarray(s, dtype=np.int64) - 1
-        _select(self.streams, self.tables, self.par, s0, a, kind)
+        counts, policy = self._flat[4:]
+        _select(self.keys, self.position, policy, counts, self._params, s0, a, kind)
         return a + 1, [KIND_LABELS.get(k, LEAST_EXPLORED) for k in kind.tolist()]
 
     def update(self, s, a, r, sp, a_next=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Fig. 1's update of every learner; returns (alpha used, Q(s, a) after in reward units,
         whether Policy(s) changed), one entry per learner."""
-        n, sarsa = self.n, self.par.sarsa
-        s0, a0, sp0 = (np.asarray(x, dtype=np.int64) - 1 for x in (s, a, sp))
-        if sarsa and a_next is None:
-            raise RunError("SARSA needs the next actions a_next in update()")
-        an0 = np.asarray(a_next, dtype=np.int64) - 1 if sarsa else self._zeros
-        r_f = np.asarray(r, dtype=np.float64)
-        r_i = (np.array([self._to_fixed(x) for x in r_f.tolist()], dtype=np.int64) if self.fixed
-               else self._zeros)  # fmt: skip
+        steps = np.empty(self.n, dtype=TRANSITION)
+        steps["s"], steps["a"], steps["sp"] = s, a, sp
+        steps["s"] -= 1
+        steps["a"] -= 1
+        steps["sp"] -= 1
+        if self.par.sarsa:
+            if a_next is None:
+                raise RunError("SARSA needs the next actions a_next in update()")
+            steps["a_next"] = np.asarray(a_next, dtype=np.int64) - 1
+        else:
+            steps["a_next"] = 0
+        steps["r"] = r
+        steps["r_fp"] = [self._to_fixed(x) for x in steps["r"].tolist()] if self.fixed else 0
         self.step += 1
         sched, inverse = self.template.alpha_schedule, self.par.inverse_visits
         alpha_fp = 0 if inverse or not self.fixed else sched.alpha_fixed(self.step, 1, self.fp)
         alpha = 0.0 if inverse or self.fixed else sched.alpha(self.step, 1)
-        out = Outcomes(np.empty(n), np.zeros(n, dtype=np.int64), np.empty(n, dtype=np.bool_),
-                       np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), np.empty(n))  # fmt: skip
-        step = Transitions(s0, a0, r_i, r_f, sp0, an0)
-        _update(self.tables, self.freq.reshape(-1), self.par, step, alpha_fp, alpha, out)
-        for k in np.flatnonzero(out.overflows):  # rare: the events in the scalar learner's words
-            self._record_overflows(int(k), int(out.q_before_fp[k]), int(out.target_fp[k]),
-                                   int(r_i[k]), s0, a0)  # fmt: skip
-        return out.alpha, out.q_after, out.changed
+        out = np.empty(self.n, dtype=OUTCOME)
+        _update(*self._flat, self.freq.reshape(-1), self._params, steps, alpha_fp, alpha, out)
+        for k in np.flatnonzero(out["overflows"]):  # rare: the events in the scalar learner's words
+            self._record_overflows(int(k), out[k], steps[k])
+        return out["alpha"], out["q_after"], out["changed"]
 
     def _to_fixed(self, r: float) -> int:
         got = self._r_fixed.get(r)
@@ -174,11 +164,12 @@ class BatchLearner:
             got = self._r_fixed[r] = to_fixed(r, self.fp)
         return got
 
-    def _record_overflows(self, n, q_before, target, r_fp, s0, a0) -> None:
-        si, ai = int(s0[n]), int(a0[n])
+    def _record_overflows(self, n: int, outcome, step) -> None:
+        si, ai = int(step["s"]), int(step["a"])
         visits = int(self.counts[n, si, ai])
         al = self.template.alpha_schedule.alpha_fixed(self.step, visits, self.fp)
-        _, events, _ = q_update_fixed_terms(q_before, r_fp, target, al,
+        _, events, _ = q_update_fixed_terms(int(outcome["q_before_fp"]), int(step["r_fp"]),
+                                            int(outcome["target_fp"]), al,
                                             self.template.gamma_fp, self.fp, self.template.bits)  # fmt: skip
         self.overflow_events[n].extend(
             {"step": self.step, "state": si + 1, "action": ai + 1, **o.as_dict()} for o in events

@@ -53,6 +53,8 @@ __all__ = [
     "Tables",
     "CellUpdate",
     "learner_params",
+    "PARAMS_DTYPE",
+    "params_record",
     "field_threshold",
     "division_magic",
     "overflow_free",
@@ -155,6 +157,23 @@ def overflow_free(r_abs_max: int, alpha_fp_max: int, gamma_fp: int, fp: int, bit
         return False
     bound = r_abs_max * fp / (fp - gamma_fp) + 1
     return fp * (r_abs_max + bound) <= (1 << (bits - 1)) - 1
+
+
+#: LearnerParams as a numpy record (a loop called once per step reads its type faster)
+PARAMS_DTYPE = np.dtype([("n_states", np.int64), ("n_actions", np.int64), ("fixed", np.bool_),
+                         ("sarsa", np.bool_), ("inverse_visits", np.bool_), ("fp", np.int64),
+                         ("fp_magic", np.uint64), ("bits", np.int64), ("checked", np.bool_),
+                         ("gamma_fp", np.int64), ("gamma", np.float64),
+                         ("explore_below", np.int64), ("least_below", np.int64)])  # fmt: skip
+
+
+def params_record(par: LearnerParams) -> np.ndarray:
+    """``par`` as a one-element structured array of :data:`PARAMS_DTYPE` (the compiled code
+    reads ``record[0].fp`` as it reads ``par.fp``)."""
+    rec = np.zeros(1, dtype=PARAMS_DTYPE)
+    for name in LearnerParams._fields:
+        rec[0][name] = getattr(par, name)
+    return rec
 
 
 def learner_params(learner, n_states: int | None = None, checked: bool = True) -> LearnerParams:
