@@ -1,7 +1,7 @@
 """The compiled learner core: Fig. 1's selection and update, once, for every compiled learner.
 
 The batch learner (:mod:`nxtsim.learning.batch`) and the off-line model learners
-(:mod:`nxtsim.analysis.vector_kernel`) are loops around the functions here; the rule itself is
+(:mod:`nxtsim.analysis.vector_kernel`, :mod:`nxtsim.analysis.vector_fixed_q`) are loops around the functions here; the rule itself is
 written only here (numba, compiled once and cached). The scalar
 :class:`~nxtsim.learning.qlearning.Learner` is the readable view of the same rule in plain Python
 (the run loop does not import numba: its start-up matters); the tests keep the two equal bit for
@@ -21,12 +21,20 @@ bit in every combination of arithmetic, algorithm, alpha schedule and exploratio
   multiply-adds without ``fastmath``, so the roundings are the same).
 * :func:`greedy_after`: V(s) and Policy(s) after Q(s, a) changed (Policy(s) stays while it attains
   the max, else the lowest-numbered max).
-* :func:`update_cell`: a whole Fig. 1 update of one learner's (s, a) on :class:`Tables`: the visit
-  count, alpha (1/k per cell or the step's), the target V(s') or Q(s', a') (SARSA), eq. (10) or
-  (9), V(s) and Policy(s); it returns a :class:`CellUpdate`.
+* :func:`update_fixed` / :func:`update_float`: a whole Fig. 1 update of one learner's (s, a) on
+  the flat tables of :class:`Tables`: the visit count, alpha (1/k per cell or the step's), the
+  target V(s') or Q(s', a') (SARSA), eq. (10) or (9), V(s) and Policy(s); they return a
+  :class:`CellUpdate`.
 
-The learner's constants travel as one :class:`LearnerParams` record and its tables as one
-:class:`Tables` record (numba passes named tuples by value; their fields name their units).
+The learner's constants travel as one :class:`LearnerParams` (a named tuple, or the same fields in
+a numpy record, :data:`PARAMS_DTYPE`, where a loop is called once per step: numba reads a record's
+type faster) and a run's tables as one :class:`Tables`; the fields name their units.
+
+Inlining: the pieces are ``inline="always"`` where a loop calls them per Q-update (a call costs
+more than the update). A caller that is itself inlined into a loop with branches should take
+arrays, not records of arrays: numba counts the references of every array it takes out of a
+record, and in branching code those counts are not pruned (the update then runs ten times
+slower); see :mod:`nxtsim.analysis.vector_kernel`.
 """
 
 from __future__ import annotations
@@ -70,7 +78,6 @@ __all__ = [
     "greedy_after",
     "update_fixed",
     "update_float",
-    "update_cell",
 ]
 
 KIND_EXPLOIT, KIND_EXPLORE, KIND_LEAST = 0, 1, 2  # how an action was chosen
@@ -116,7 +123,7 @@ class Tables(NamedTuple):
 
 
 class CellUpdate(NamedTuple):
-    """What :func:`update_cell` did to one learner's (s, a)."""
+    """What :func:`update_fixed` or :func:`update_float` did to one learner's (s, a)."""
 
     q_before_fp: int  # Q(s, a) before (fixed point; 0 in float)
     target_fp: int  # V(s') or Q(s', a_next) (fixed point; 0 in float)
@@ -402,13 +409,3 @@ def update_float(q, v, counts, policy, par, n, s, a, sp, a_next, r, alpha):
     v[n * S + s], p_after = greedy_after(q, row, A, p_before)
     policy[n * S + s] = p_after
     return CellUpdate(0, 0, 0, new, al, 0, p_before, p_after)
-
-
-@njit(cache=True, inline="always")
-def update_cell(tab, par, n, s, a, sp, a_next, r_fp, r, alpha_fp, alpha):
-    """Fig. 1's update of learner ``n``'s Q(s, a) in the learner's arithmetic
-    (:func:`update_fixed` or :func:`update_float`) on the tables ``tab``."""
-    if par.fixed:
-        return update_fixed(tab.q_fp, tab.v_fp, tab.counts, tab.policy, par, n, s, a, sp, a_next,
-                            r_fp, alpha_fp)  # fmt: skip
-    return update_float(tab.q, tab.v, tab.counts, tab.policy, par, n, s, a, sp, a_next, r, alpha)

@@ -16,6 +16,10 @@ paper's Fig. 1 and section 3.2:
 * Exploration (section 4.4.2 and 5.2.4) is epsilon-greedy (30 %), greedy only, or wander-3's variant
   where, when exploring, 60 % of the time the least-explored action of the state is taken.
 
+This is the run loop's learner (plain Python: the run loop does not import numba) and the readable
+view of the compiled learner core (:mod:`nxtsim.learning.core`), which the batch and model learners
+run; tests/test_learner_core.py keeps the two equal in every combination of the options.
+
 States and actions are 1-based at this API (s1.., a1.., as the paper numbers them); the tables
 are 0-based Python lists inside (a handful of numbers: plain Python beats numpy per step), shown as
 numpy arrays by the properties. The random stream is counter-based
