@@ -156,19 +156,6 @@ def _finish(out, n, total, n_over, trk, par, plan):
             out.learned_at[n] = trk[S + LAST_BAD] + 1 if trk[S + BAD_SEEN] else 1
 
 
-@njit(cache=True)
-def _after_step(one, par, plan, t, s, step, alpha_fp):
-    """Step ``t``'s rare work for one learner: the wrapped update where eq. (10) left the range,
-    and the tracking where Policy(s) changed; returns the overflows."""
-    sp, row, q, v, r, fine, before, after = step
-    n_over = 0
-    if not fine:
-        n_over, after = _overflowed(one, par, s, row, q, v, r, alpha_fp, before)
-    if plan.track and before != after:
-        _policy_changed(one.track, par.n_states, s, plan.expected[s, after], t)
-    return n_over
-
-
 # error_model "numpy": no ZeroDivisionError path in the loop (the caller's divisors are >= 1)
 @njit(cache=True, error_model="numpy")
 def run_model_fixed_q(par, model, plan, out):
@@ -178,7 +165,7 @@ def run_model_fixed_q(par, model, plan, out):
     codes0, words0 = np.zeros(CHUNK, dtype=np.int64), np.zeros(CHUNK, dtype=np.int64)
     codes1, words1 = np.zeros(CHUNK, dtype=np.int64), np.zeros(CHUNK, dtype=np.int64)
     trk0, trk1 = np.zeros(S + 4, dtype=np.int64), np.zeros(S + 4, dtype=np.int64)
-    every, alpha_fp = plan.record_every, plan.alpha_fp
+    every, alpha_fp, track = plan.record_every, plan.alpha_fp, plan.track
     for n in range(0, N, 2):
         one0, s0, sel0, mod0 = _start(par, model, plan, out, n, trk0)
         one1, s1, sel1, mod1 = _start(par, model, plan, out, n + 1, trk1)
@@ -192,13 +179,21 @@ def run_model_fixed_q(par, model, plan, out):
             sel0, mod0, sel1, mod1 = sel0 + advance, mod0 + advance, sel1 + advance, mod1 + advance
             for j in range(count):
                 t, al, was0, was1 = t0 + j, alpha_fp[np.uint64(t0 + j)], s0, s1
-                step0 = _q_step(s0, codes0[j], words0[j], al, one0, model, par)
-                step1 = _q_step(s1, codes1[j], words1[j], al, one1, model, par)
-                s0, total0, s1, total1 = step0[0], total0 + step0[4], step1[0], total1 + step1[4]
-                if not step0[5] or step0[6] != step0[7]:
-                    ov0 += _after_step(one0, par, plan, t, was0, step0, al)
-                if not step1[5] or step1[6] != step1[7]:
-                    ov1 += _after_step(one1, par, plan, t, was1, step1, al)
+                s0, row0, qa0, va0, r0, fine0, before0, after0 = _q_step(
+                    s0, codes0[j], words0[j], al, one0, model, par)  # fmt: skip
+                s1, row1, qa1, va1, r1, fine1, before1, after1 = _q_step(
+                    s1, codes1[j], words1[j], al, one1, model, par)  # fmt: skip
+                total0, total1 = total0 + r0, total1 + r1
+                if not fine0:
+                    ov, after0 = _overflowed(one0, par, was0, row0, qa0, va0, r0, al, before0)
+                    ov0 += ov
+                if not fine1:
+                    ov, after1 = _overflowed(one1, par, was1, row1, qa1, va1, r1, al, before1)
+                    ov1 += ov
+                if track and before0 != after0:
+                    _policy_changed(trk0, S, was0, plan.expected[was0, after0], t)
+                if track and before1 != after1:
+                    _policy_changed(trk1, S, was1, plan.expected[was1, after1], t)
                 if t == next_record:
                     k, next_record = t // every - 1, t + every
                     _record(out, n, k, total0, trk0, par, plan)
