@@ -93,10 +93,16 @@ replies = st.one_of(
 )
 
 
+DIRECT = {**lcp.COMMANDS, **lcp.EXTRA_COMMANDS}  # every direct command of firmware 1.29
+SYSTEM = {**lcp.SYSTEM_COMMANDS, **lcp.SYSTEM_EXTRA_COMMANDS}
+
+
 def test_every_opcode_has_a_command_and_a_reply() -> None:
-    assert set(lcp.COMMANDS) == set(lcp.DIRECT_REPLIES) == {int(o) for o in lcp.Opcode}
-    assert set(lcp.SYSTEM_COMMANDS) == set(lcp.SYSTEM_REPLIES) == {int(o) for o in lcp.SystemOpcode}
-    assert set(lcp.ALL_COMMANDS) == set(lcp.REPLIES)
+    direct_replies = {**lcp.DIRECT_REPLIES, **lcp.EXTRA_REPLIES}
+    assert set(DIRECT) == set(direct_replies) == {int(o) for o in lcp.Opcode}
+    system_replies = {**lcp.SYSTEM_REPLIES, **lcp.SYSTEM_EXTRA_REPLIES}
+    assert set(SYSTEM) == set(system_replies) == {int(o) for o in lcp.SystemOpcode}
+    assert set(lcp.ALL_COMMANDS) == set(lcp.REPLIES) == set(DIRECT) | set(SYSTEM)
 
 
 @settings(deadline=None)  # no per-example deadline on a shared, loaded machine
@@ -172,9 +178,9 @@ def test_random_bytes_raise_only_protocol_error(data: bytes) -> None:
 @given(st.binary(min_size=1, max_size=20).map(lambda b: bytes([0x00]) + b))
 def test_random_direct_commands_raise_only_protocol_error(data: bytes) -> None:
     # bias towards the real opcodes so that payload parsing is exercised
-    data = data[:1] + bytes([list(lcp.COMMANDS)[data[1] % len(lcp.COMMANDS)]]) + data[2:]
+    data = data[:1] + bytes([list(DIRECT)[data[1] % len(DIRECT)]]) + data[2:]
     _only_protocol_errors(lcp.decode_command, data)
-    system = bytes([0x01, list(lcp.SYSTEM_COMMANDS)[data[1] % len(lcp.SYSTEM_COMMANDS)]])
+    system = bytes([0x01, list(SYSTEM)[data[1] % len(SYSTEM)]])
     _only_protocol_errors(lcp.decode_command, system + data[2:])
 
 

@@ -48,7 +48,10 @@ def run(args: argparse.Namespace) -> int:
         try:
             start_program(client, name)
         except LinkError as exc:
-            if status_name(Status.FILE_NOT_FOUND) in str(exc):
+            # firmware 1.29 answers a missing program 0xC0 (it checks with FINDFIRST)
+            if any(
+                status_name(s) in str(exc) for s in (Status.FILE_NOT_FOUND, Status.OUT_OF_RANGE)
+            ):
                 raise LinkError(
                     f"{exc}: upload it first (nxtsim upload {args.program} --brick {args.brick}, "
                     f"or nxtsim start --upload)"

@@ -37,6 +37,7 @@ class _Open:
     size: int  # bytes declared (writing) or stored (reading)
     data: bytearray = field(default_factory=bytearray)
     pos: int = 0  # read position
+    data_file: bool = False  # opened with OPENWRITEDATA / OPENAPPENDDATA
 
 
 class BrickFileSystem:
@@ -46,13 +47,23 @@ class BrickFileSystem:
     def __init__(self, capacity: int = FLASH_BYTES) -> None:
         self.capacity = int(capacity)
         self.files: dict[str, bytes] = {}
+        #: data files (OPENWRITEDATA) and the room each was created with, in bytes
+        self.data_sizes: dict[str, int] = {}
         self._open: dict[int, _Open] = {}
         self._finds: dict[int, list[str]] = {}
 
     def used(self) -> int:
-        """Bytes stored, and reserved by files open for writing."""
-        reserved = sum(h.size for h in self._open.values() if h.writing)
-        return sum(len(v) for v in self.files.values()) + reserved
+        """Bytes stored (a data file counts the room it was created with), and reserved by files
+        open for writing."""
+        reserved = sum(
+            h.size for h in self._open.values() if h.writing and h.name not in self.files
+        )
+        stored = sum(max(len(v), self.data_sizes.get(n, 0)) for n, v in self.files.items())
+        return stored + reserved
+
+    def free_bytes(self) -> int:
+        """Free user flash (GETDEVICEINFO, Loader.mod's FreeUserFlash)."""
+        return max(0, self.capacity - self.used())
 
     def _handle(self) -> int | None:
         for h in range(MAX_HANDLES):
@@ -75,17 +86,57 @@ class BrickFileSystem:
         return handler(c)
 
     def _open_write(self, c: sc.OpenWrite) -> Reply:
-        if not valid_brick_name(c.name):
-            return sc.OpenWriteReply(Status.ILLEGAL_FILE_NAME)
-        if c.name in self.files or any(h.name == c.name for h in self._open.values()):
-            return sc.OpenWriteReply(Status.FILE_EXISTS)
-        if self.used() + c.size > self.capacity:
-            return sc.OpenWriteReply(Status.NO_SPACE)
+        return sc.OpenWriteReply(*self.open_write(c.name, c.size))
+
+    def open_write(self, name: str, size: int, data_file: bool = False) -> tuple[int, int]:
+        """OPEN WRITE (or OPENWRITEDATA with ``data_file``): (status, handle)."""
+        if not valid_brick_name(name):
+            return Status.ILLEGAL_FILE_NAME, 0
+        if name in self.files or any(h.name == name for h in self._open.values()):
+            return Status.FILE_EXISTS, 0
+        if self.used() + size > self.capacity:
+            return Status.NO_SPACE, 0
         h = self._handle()
         if h is None:
-            return sc.OpenWriteReply(Status.NO_MORE_HANDLES)
-        self._open[h] = _Open(c.name, True, c.size)
-        return sc.OpenWriteReply(Status.SUCCESS, h)
+            return Status.NO_MORE_HANDLES, 0
+        self._open[h] = _Open(name, True, size, data_file=data_file)
+        return Status.SUCCESS, h
+
+    def open_append(self, name: str) -> tuple[int, int, int]:
+        """OPENAPPENDDATA: (status, handle, room left in bytes). Only a data file with room left
+        opens (0x8D APPEND_NOT_POSSIBLE, 0x8E FILE_FULL, 0x8B FILE_BUSY, as ``dLoaderOpenAppend``)."""
+        if not valid_brick_name(name):
+            return Status.ILLEGAL_FILE_NAME, 0, 0
+        data = self.files.get(name)
+        if data is None:
+            return Status.FILE_NOT_FOUND, 0, 0
+        if any(h.name == name for h in self._open.values()):
+            return Status.FILE_BUSY, 0, 0
+        if name not in self.data_sizes:
+            return Status.APPEND_NOT_POSSIBLE, 0, 0
+        room = self.data_sizes[name] - len(data)
+        if room <= 0:
+            return Status.FILE_FULL, 0, 0
+        h = self._handle()
+        if h is None:
+            return Status.NO_MORE_HANDLES, 0, 0
+        self._open[h] = _Open(name, True, self.data_sizes[name], bytearray(data), data_file=True)
+        return Status.SUCCESS, h, room
+
+    def crop(self, handle: int) -> int:
+        """CROPDATAFILE: the data file open on ``handle`` keeps only the bytes written."""
+        f = self._open.get(handle)
+        if f is None or not f.writing or not f.data_file:
+            return Status.ILLEGAL_HANDLE
+        f.size = len(f.data)
+        return Status.SUCCESS
+
+    def delete_all(self) -> None:
+        """DELETEUSERFLASH: every file and handle goes."""
+        self.files.clear()
+        self.data_sizes.clear()
+        self._open.clear()
+        self._finds.clear()
 
     def _write(self, c: sc.Write) -> Reply:
         f = self._open.get(c.handle)
@@ -106,6 +157,8 @@ class BrickFileSystem:
             return sc.CloseReply(Status.HANDLE_ALREADY_CLOSED, c.handle)
         if f.writing:
             self.files[f.name] = bytes(f.data)
+            if f.data_file:
+                self.data_sizes[f.name] = f.size
         return sc.CloseReply(Status.SUCCESS, c.handle)
 
     def _open_read(self, c: sc.OpenRead) -> Reply:
@@ -136,6 +189,7 @@ class BrickFileSystem:
             return sc.DeleteReply(Status.FILE_BUSY, c.name)
         if self.files.pop(c.name, None) is None:
             return sc.DeleteReply(Status.FILE_NOT_FOUND, c.name)
+        self.data_sizes.pop(c.name, None)
         return sc.DeleteReply(Status.SUCCESS, c.name)
 
     def _find_first(self, c: sc.FindFirst) -> Reply:

@@ -57,22 +57,37 @@ PORT_ALL = 0xFF  #: SETOUTPUTSTATE's port value addressing all three outputs
 
 
 class Opcode(IntEnum):
-    """Direct-command opcodes (byte 1)."""
+    """Direct-command opcodes (byte 1): firmware 1.29's ``RC_*`` table (``c_cmd.iom``); 0x12
+    (GETBUTTONSTATE) and 0x14..0x18 are reserved there, and the brick answers them 0xBE."""
 
     STARTPROGRAM = 0x00
     STOPPROGRAM = 0x01
+    PLAYSOUNDFILE = 0x02
     PLAYTONE = 0x03
     SETOUTPUTSTATE = 0x04
     SETINPUTMODE = 0x05
     GETOUTPUTSTATE = 0x06
     GETINPUTVALUES = 0x07
+    RESETINPUTSCALEDVALUE = 0x08
+    MESSAGEWRITE = 0x09
     RESETMOTORPOSITION = 0x0A
     GETBATTERYLEVEL = 0x0B
+    STOPSOUNDPLAYBACK = 0x0C
     KEEPALIVE = 0x0D
     LSGETSTATUS = 0x0E
     LSWRITE = 0x0F
     LSREAD = 0x10
     GETCURRENTPROGRAMNAME = 0x11
+    MESSAGEREAD = 0x13
+    DATALOGREAD = 0x19
+    DATALOGSETTIMES = 0x1A
+    BTGETCONTACTCOUNT = 0x1B
+    BTGETCONTACTNAME = 0x1C
+    BTGETCONNCOUNT = 0x1D
+    BTGETCONNNAME = 0x1E
+    SETPROPERTY = 0x1F
+    GETPROPERTY = 0x20
+    UPDATERESETCOUNT = 0x21
 
 
 class OutputMode(IntEnum):

@@ -39,11 +39,14 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from nxtsim.errors import NxtsimError, ProtocolError, RunError
-from nxtsim.link import lcp
+from nxtsim.link import emulator_commands, lcp
+from nxtsim.link.brick_facts import BrickFacts
 from nxtsim.link.brick_files import BrickFileSystem
 from nxtsim.link.emulated_i2c import I2C_BYTE_MS, US_STRINGS, I2cPort
 from nxtsim.link.faults import FAULT_KINDS, Fault, parse_fault
+from nxtsim.link.iomap import IoMaps, SoundState
 from nxtsim.link.lcp import Status
+from nxtsim.link.mailboxes import Mailboxes
 from nxtsim.link.server import EmulatorServer
 from nxtsim.robot.brick import US_NO_ECHO
 
@@ -62,6 +65,9 @@ __all__ = [
 ]
 
 DEFAULT_SLEEP_LIMIT_MS = 10 * 60 * 1000  # ms: the brick's default sleep timer (10 min)
+#: the emulated brick's Bluetooth address: LEGO's OUI 00:16:53, then "NXT", then the 7th byte 0
+DEFAULT_BT_ADDRESS = bytes((0x00, 0x16, 0x53, 0x4E, 0x58, 0x54, 0x00))
+LINKS = ("bluetooth", "usb")  # what the client is on: USB-only commands differ
 MAX_TIME_SCALE = 1000.0  # the fastest the emulated brick may run (x real time)
 #: ``program_runner(name, rxe, brick_files)``: runs a program file; may return a handle
 ProgramRunner = Callable[[str, bytes, dict], Any]
@@ -77,7 +83,7 @@ def check_time_scale(time_scale: float) -> float:
     return float(time_scale)
 
 
-class EmulatedNxt:
+class EmulatedNxt(BrickFacts):
     """The brick: decodes a telegram, acts on the simulation, encodes the reply.
 
     ``handle(telegram)`` returns the reply telegram, or None for a no-reply command (and for
@@ -95,6 +101,7 @@ class EmulatedNxt:
         sleep_limit_ms: int = DEFAULT_SLEEP_LIMIT_MS,
         program_runner: ProgramRunner | None = None,
         log: Callable[[str], None] | None = None,
+        link: str = "bluetooth",
     ) -> None:
         self.sim = sim
         self.brick = sim.brick
@@ -108,6 +115,15 @@ class EmulatedNxt:
         self.last_keepalive_ms = 0.0
         self.asleep = False
         self.files = BrickFileSystem()
+        if link not in LINKS:
+            raise RunError(f"link must be one of {', '.join(LINKS)}, got {link!r}")
+        self.link = link
+        self.warnings: list[str] = []  # what the brick does not model, said once each
+        self.mailboxes = Mailboxes()  # the program's message queues (nxtsim.link.mailboxes)
+        self.sound = SoundState()
+        self.brick_name = b"NXT"
+        self.bt_address = DEFAULT_BT_ADDRESS
+        self.datalog_sync_time = 0
         self.program_runner = program_runner
         self.program: tuple[str, Any] | None = None  # (name, the runner's handle)
         self.log = log or (lambda text: print(text, file=sys.stderr, flush=True))
@@ -118,6 +134,8 @@ class EmulatedNxt:
         self._in = {p: (lcp.SensorType.NO_SENSOR, lcp.SensorMode.RAW) for p in range(4)}
         self._i2c = {p: I2cPort(lambda p=p: self._distance(p)) for p in range(4)}
         self._lswrites = 0
+        self.iomaps = IoMaps(self, self.warn_once)
+        self._clock_stop: threading.Event | None = None
         self.requests = 0  # telegrams handled
         self.counts: dict[str, int] = {}  # per opcode name
         low = self.faults.get("low-battery")
@@ -140,7 +158,8 @@ class EmulatedNxt:
                 else:
                     self.brick.wait(delta)
                 self.sim_ms += delta
-            if self.sim_ms - self.last_keepalive_ms > self.sleep_limit_ms:
+            limit = self.sleep_limit_ms  # 0: never sleeps, as on the brick
+            if limit and self.sim_ms - self.last_keepalive_ms > limit:
                 self.asleep = True
 
     def wake(self) -> None:
@@ -181,6 +200,9 @@ class EmulatedNxt:
         return lcp.encode_reply(reply) if want_reply else None
 
     def _execute(self, c: lcp.Command) -> lcp.Reply:
+        extra = emulator_commands.execute(self, c)  # sound, mailboxes, I/O maps, name, ...
+        if extra is not None:
+            return extra
         if c.SYSTEM:
             return self.files.execute(c)
         ok = Status.SUCCESS
@@ -210,8 +232,6 @@ class EmulatedNxt:
         if isinstance(c, lcp.KeepAlive):
             self.last_keepalive_ms = self.sim_ms
             return lcp.KeepAliveReply(ok, self.sleep_limit_ms)
-        if isinstance(c, lcp.PlayTone):
-            return lcp.StatusReply(ok, c.OPCODE)
         if isinstance(c, lcp.LsWrite | lcp.LsGetStatus | lcp.LsRead):
             return self._low_speed(c)
         return self._program(c)
@@ -232,12 +252,13 @@ class EmulatedNxt:
             if stop is not None:
                 stop()
             self.program = None
+            self.mailboxes.clear()
             return lcp.StatusReply(Status.SUCCESS, c.OPCODE)
         assert isinstance(c, lcp.StartProgram)
         rxe = self.files.files.get(c.name)
         if rxe is None:
             self.log(f"STARTPROGRAM {c.name!r}: no such file on the brick")
-            return lcp.StatusReply(Status.FILE_NOT_FOUND, c.OPCODE)
+            return lcp.StatusReply(Status.OUT_OF_RANGE, c.OPCODE)  # as 1.29: 0xC0
         if self.program_runner is None:
             self.log(
                 f"STARTPROGRAM {c.name!r}: this emulated brick has no program runner (virtual "
@@ -246,8 +267,26 @@ class EmulatedNxt:
             return lcp.StatusReply(Status.NO_ACTIVE_PROGRAM, c.OPCODE)
         if self.program is not None:
             self._program(lcp.StopProgram())
+        self.mailboxes.clear()  # the queues live in the new program's dataspace
         self.program = (c.name, self.program_runner(c.name, rxe, self.files.files))
         return lcp.StatusReply(Status.SUCCESS, c.OPCODE)
+
+    # ------------------------------------------------------------------ what other modules see
+    def output_state(self, port: int) -> lcp.GetOutputStateReply:
+        """What GETOUTPUTSTATE answers for ``port`` (Output.mod's I/O map shows the same)."""
+        return self._execute(lcp.GetOutputState(port))
+
+    def input_values(self, port: int) -> lcp.GetInputValuesReply:
+        """What GETINPUTVALUES answers for ``port`` (Input.mod's I/O map shows the same)."""
+        return self._input_values(port)
+
+    def input_mode(self, port: int) -> int:
+        """The sensor mode SETINPUTMODE last set on ``port``."""
+        return int(self._in[port][1])
+
+    def reset_tacho_count(self, port: int) -> None:
+        """UPDATERESETCOUNT: the tacho count restarts from 0 (here the block count carries it)."""
+        self._block_offset[port] = self._raw_count(port)
 
     # ------------------------------------------------------------------ motors
     def _raw_count(self, port: int) -> int:

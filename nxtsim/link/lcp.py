@@ -6,7 +6,11 @@ Written from the protocol facts alone (LEGO's Bluetooth developer kit, "direct c
 - :mod:`nxtsim.link.telegram`: telegram types, sizes, status codes, the field codec;
 - :mod:`nxtsim.link.direct` and :mod:`nxtsim.link.direct_replies`: the direct commands (motors,
   sensors, I2C, programs) and their replies;
+- :mod:`nxtsim.link.direct_extra`: the other direct commands of firmware 1.29 (sound files,
+  mailboxes, datalog, Bluetooth tables, properties);
 - :mod:`nxtsim.link.system`: the system commands (the brick's files) and their replies;
+- :mod:`nxtsim.link.system_extra`: the other system commands (versions, data files, modules and
+  I/O maps, name and address, poll buffers);
 - :mod:`nxtsim.link.framing`: the 2-byte length prefix.
 
 This module holds :func:`encode_command` / :func:`decode_command` and :func:`encode_reply` /
@@ -18,11 +22,13 @@ and carrying the status a brick would answer; nothing else.
 
 from __future__ import annotations
 
-from nxtsim.link import direct, direct_replies, system
+from nxtsim.link import direct, direct_extra, direct_replies, system, system_extra
 from nxtsim.link.direct import *  # noqa: F403 - the protocol's names, re-exported
+from nxtsim.link.direct_extra import *  # noqa: F403
 from nxtsim.link.direct_replies import *  # noqa: F403
 from nxtsim.link.framing import LENGTH_PREFIX_BYTES, FrameReader, check_length, frame, unframe
 from nxtsim.link.system import *  # noqa: F403
+from nxtsim.link.system_extra import *  # noqa: F403
 from nxtsim.link.telegram import (
     DIRECT_NO_REPLY,
     DIRECT_REPLY,
@@ -42,8 +48,10 @@ from nxtsim.link.telegram import (
 
 __all__ = [
     *direct.__all__,
+    *direct_extra.__all__,
     *direct_replies.__all__,
     *system.__all__,
+    *system_extra.__all__,
     "DIRECT_REPLY",
     "DIRECT_NO_REPLY",
     "SYSTEM_REPLY",
@@ -70,14 +78,16 @@ __all__ = [
     "FrameReader",
 ]
 
-_COMMANDS = direct.COMMANDS
-_SYSTEM = system.SYSTEM_COMMANDS
+_COMMANDS = {**direct.COMMANDS, **direct_extra.EXTRA_COMMANDS}
+_SYSTEM = {**system.SYSTEM_COMMANDS, **system_extra.SYSTEM_EXTRA_COMMANDS}
 #: every command, direct (opcodes < 0x80) and system (0x80 and up), by opcode
 ALL_COMMANDS: dict[int, type[direct.Command]] = {**_COMMANDS, **_SYSTEM}
 #: the reply class of each opcode, direct and system
 REPLIES: dict[int, type[direct_replies.Reply]] = {
     **direct_replies.DIRECT_REPLIES,
+    **direct_extra.EXTRA_REPLIES,
     **system.SYSTEM_REPLIES,
+    **system_extra.SYSTEM_EXTRA_REPLIES,
 }
 
 

@@ -12,7 +12,9 @@ brick for any client:
 - a partial telegram followed by ``INTER_BYTE_TIMEOUT_S`` of silence is dropped, so a truncated
   frame does not put the stream out of step;
 - one TCP client at a time: a second one is refused (its connection reset, and the log says so);
-  a client that stops reading is dropped after ``stall_timeout_s``, and its replies discarded.
+  a client that stops reading is dropped after ``stall_timeout_s``, and its replies discarded;
+- a TCP client whose first byte is 0x98 speaks nxt-python's socket protocol instead (unframed
+  telegrams, :mod:`nxtsim.link.socket_framing`); any other first byte starts a length prefix.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from typing import Any
 from nxtsim.errors import ProtocolError, RunError
 from nxtsim.link import lcp
 from nxtsim.link.faults import DEFAULT_DELAY_MS
+from nxtsim.link.socket_framing import GOODBYE, HELLO, LINK_TYPE, RawTelegramReader
 
 __all__ = [
     "EmulatorServer",
@@ -100,7 +103,8 @@ class EmulatorServer:
         self.device = ""  # the pty's slave path, or ""
         self.url = ""  # what a client opens: the device path or socket://HOST:PORT
         self.closed_reason = ""
-        self._reader = lcp.FrameReader()
+        self._reader: lcp.FrameReader | RawTelegramReader = lcp.FrameReader()
+        self._raw: bool | None = False  # nxt-python's unframed protocol; None: not known yet
         self._last_byte = 0.0  # when the last request byte arrived (wall s)
         self._out = bytearray()  # reply bytes not yet written
         self._out_since = 0.0  # when _out last became non-empty or drained a byte
@@ -225,7 +229,8 @@ class EmulatorServer:
         conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         conn.setblocking(False)
         self._conn = conn
-        self._reader.clear()
+        self._raw = None  # the first byte tells which protocol the client speaks
+        self._reader = lcp.FrameReader()
         self._out.clear()
         self._events.clear()
 
@@ -236,7 +241,8 @@ class EmulatorServer:
             self._conn = None
         self._events.clear()
         self._out.clear()
-        self._reader.clear()
+        self._reader = lcp.FrameReader()
+        self._raw = False
 
     def _receive(self, fd: int) -> None:
         try:
@@ -249,11 +255,19 @@ class EmulatorServer:
             self._client_gone()
             return
         self._last_byte = time.monotonic()
+        if self._raw is None:
+            self._raw = data[0] == HELLO
+            if self._raw:
+                self._reader = RawTelegramReader()
         try:
             telegrams = self._reader.feed(data)
         except ProtocolError:
             telegrams = []  # out of step: the reader dropped its buffer; the brick ignores it
         for t in telegrams:
+            if self._raw and t[0] in (HELLO, GOODBYE):
+                if t[0] == HELLO:  # the link type, at once; GOODBYE: the close follows
+                    heapq.heappush(self._events, (0.0, next(self._seq), "out", LINK_TYPE))
+                continue
             due = max(self._last_byte + self.latency_s, self._last_in_due + self.tick_s)
             self._last_in_due = due
             heapq.heappush(self._events, (due, next(self._seq), "in", t))
@@ -303,7 +317,7 @@ class EmulatorServer:
         self._replies += 1
         k = self._replies
         f = self.nxt.faults
-        out = lcp.frame(reply)
+        out = reply if self._raw else lcp.frame(reply)
         if "drop" in f and k % f["drop"].n == 0:
             return
         extra = 0.0

@@ -54,7 +54,9 @@ MAX_READ_CHUNK = MAX_SYSTEM_TELEGRAM - 6  # bytes in one READ reply (type, op, s
 
 
 class SystemOpcode(IntEnum):
-    """System-command opcodes (byte 1)."""
+    """System-command opcodes (byte 1): those firmware 1.29's ``cCommInterpreteCmd`` answers
+    (0x8A OPENREADLINEAR is internal to the brick and 0xA3 RENAMEFILE is not in its table). The
+    commands after FIND NEXT are in :mod:`nxtsim.link.system_extra`."""
 
     OPEN_READ = 0x80
     OPEN_WRITE = 0x81
@@ -64,6 +66,24 @@ class SystemOpcode(IntEnum):
     DELETE = 0x85
     FIND_FIRST = 0x86
     FIND_NEXT = 0x87
+    GETFIRMWAREVERSION = 0x88
+    OPENWRITELINEAR = 0x89
+    OPENWRITEDATA = 0x8B
+    OPENAPPENDDATA = 0x8C
+    CROPDATAFILE = 0x8D
+    FINDFIRSTMODULE = 0x90
+    FINDNEXTMODULE = 0x91
+    CLOSEMODULEHANDLE = 0x92
+    READIOMAP = 0x94
+    WRITEIOMAP = 0x95
+    BOOTCOMMAND = 0x97
+    SETBRICKNAME = 0x98
+    BTGETADDRESS = 0x9A
+    GETDEVICEINFO = 0x9B
+    DELETEUSERFLASH = 0xA0
+    POLLCOMMANDLENGTH = 0xA1
+    POLLCOMMAND = 0xA2
+    BTFACTORYRESET = 0xA4
 
 
 @dataclass(frozen=True)

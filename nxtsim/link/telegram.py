@@ -86,6 +86,7 @@ class Status(IntEnum):
     OUT_OF_BOUNDARY = 0x91
     ILLEGAL_FILE_NAME = 0x92
     ILLEGAL_HANDLE = 0x93
+    BT_BUSY = 0x94  # the Bluetooth chip is busy (SETBRICKNAME)
     REQUEST_FAILED = 0xBD  # request failed (e.g. the file was not found)
     UNKNOWN_OPCODE = 0xBE  # unknown command opcode
     INSANE_PACKET = 0xBF  # insane packet
@@ -94,6 +95,7 @@ class Status(IntEnum):
     CHANNEL_BUSY = 0xE0  # specified channel/connection is busy (I2C bus busy)
     NO_ACTIVE_PROGRAM = 0xEC  # no active program
     ILLEGAL_SIZE = 0xED  # illegal size specified
+    INVALID_QUEUE = 0xEE  # illegal mailbox queue ID specified
     BAD_ARGUMENTS = 0xFF  # bad input or output specified
 
 
@@ -120,6 +122,7 @@ _STATUS_TEXT = {
     Status.OUT_OF_BOUNDARY: "out of boundary",
     Status.ILLEGAL_FILE_NAME: "illegal file name",
     Status.ILLEGAL_HANDLE: "illegal handle",
+    Status.BT_BUSY: "Bluetooth busy",
     Status.REQUEST_FAILED: "request failed",
     Status.UNKNOWN_OPCODE: "unknown command opcode",
     Status.INSANE_PACKET: "insane packet",
@@ -128,6 +131,7 @@ _STATUS_TEXT = {
     Status.CHANNEL_BUSY: "channel busy",
     Status.NO_ACTIVE_PROGRAM: "no active program",
     Status.ILLEGAL_SIZE: "illegal size specified",
+    Status.INVALID_QUEUE: "illegal mailbox queue ID",
     Status.BAD_ARGUMENTS: "bad input or output specified",
 }
 
