@@ -61,6 +61,12 @@ class BrickProgram:
         vm.tick = max(vm.tick, goal)  # a program that ended does not stop the clock
         vm.sync()
 
+    @property
+    def screen(self) -> bytes:
+        """The LCD as the brick's display buffer (800 bytes, Display.mod's ``Normal`` layout):
+        what READIOMAP of the display, and so ``nxt-screenshot``, shows of this program."""
+        return bytes(self.vm.sys.lcd.buf)
+
     def stop(self) -> None:
         """STOPPROGRAM: end the program now, closing its files."""
         if self.running:
