@@ -138,8 +138,9 @@ class _Program:
 @pytest.fixture
 def nxt():
     logged: list[str] = []
-    n = EmulatedNxt(nxtsim.Simulation(arena="A", seed=1), log=logged.append)
-    n.logged = logged
+    now = [0.0]  # wall seconds: time moves only when a test says so
+    n = EmulatedNxt(nxtsim.Simulation(arena="A", seed=1), log=logged.append, clock=lambda: now[0])
+    n.logged, n.now = logged, now
     return n
 
 
@@ -301,9 +302,9 @@ def test_iomaps_show_the_live_brick(nxt) -> None:
     free = ask(nxt, lcp.ReadIoMap(0x00090001, 4, 4)).data
     assert struct.unpack("<I", free)[0] == ask(nxt, lcp.GetDeviceInfo()).free_flash
     tick0 = struct.unpack("<I", ask(nxt, lcp.ReadIoMap(0x00010001, 20, 4)).data)[0]
-    nxt._t0 -= 0.5  # half a second of wall time later
+    nxt.now[0] += 0.5  # half a second of wall time later
     tick1 = struct.unpack("<I", ask(nxt, lcp.ReadIoMap(0x00010001, 20, 4)).data)[0]
-    assert 450 <= tick1 - tick0 <= 700
+    assert tick1 - tick0 == 500
     assert len(ask(nxt, lcp.ReadIoMap(0x00010001, 0, 500)).data) == lcp.MAX_IOMAP_CHUNK  # cut
     # an unmodelled region: bytes back as written, and said once in the log
     assert ask(nxt, lcp.WriteIoMap(0x000B0001, 0, b"\x07")).written == 1
@@ -371,6 +372,26 @@ def test_a_missing_program_is_refused_as_the_firmware_does(nxt) -> None:
 
 def test_sleep_limit_zero_means_never(nxt) -> None:
     nxt.sleep_limit_ms = 0
-    nxt._t0 -= 1.0  # a second without KEEPALIVE: over any limit but 0
+    nxt.now[0] += 1.0  # a second without KEEPALIVE: over any limit but 0
     nxt.advance()
     assert not nxt.asleep
+
+
+# --- nxt-python's socket protocol: unframed telegrams cut by their own lengths -----------------
+_JOINABLE = NEW_COMMANDS.filter(lambda c: not isinstance(c, lcp.BootCommand)) | st.builds(
+    lcp.LsWrite, st.sampled_from([0, 3]), st.integers(0, 16), st.binary(min_size=1, max_size=16)
+) | st.builds(lcp.SetOutputState, st.sampled_from([0, 1, 2]), st.integers(-100, 100))
+
+
+@settings(deadline=None)
+@given(st.lists(_JOINABLE, min_size=1, max_size=6), st.data())
+def test_the_raw_reader_cuts_joined_and_split_telegrams(cmds, data) -> None:
+    from nxtsim.link.socket_framing import HELLO, RawTelegramReader
+
+    telegrams = [lcp.encode_command(c, reply=data.draw(st.booleans())) for c in cmds]
+    stream = bytes((HELLO,)) + b"".join(telegrams)
+    cuts = sorted(data.draw(st.lists(st.integers(0, len(stream)), max_size=5)))
+    reader, out = RawTelegramReader(), []
+    for a, b in zip([0, *cuts], [*cuts, len(stream)], strict=True):
+        out += reader.feed(stream[a:b])
+    assert out == [bytes((HELLO,)), *telegrams] and not reader.pending

@@ -4,12 +4,26 @@ program, and a clock that runs without a client (a mixin of
 
 from __future__ import annotations
 
+import math
 import threading
 
+from nxtsim.errors import RunError
 from nxtsim.link.iomap import SCREEN_BYTES
 from nxtsim.link.server import IDLE_TICK_S
 
-__all__ = ["BrickFacts"]
+__all__ = ["BrickFacts", "MAX_TIME_SCALE", "check_time_scale"]
+
+MAX_TIME_SCALE = 1000.0  # the fastest the emulated brick may run (x real time)
+
+
+def check_time_scale(time_scale: float) -> float:
+    """``time_scale`` as a float, or RunError naming the parameter and its range."""
+    ok = isinstance(time_scale, int | float) and math.isfinite(time_scale)
+    if not ok or not 0 < time_scale <= MAX_TIME_SCALE:
+        raise RunError(
+            f"time_scale must be a finite number in (0, {MAX_TIME_SCALE:g}], got {time_scale!r}"
+        )
+    return float(time_scale)
 
 
 class BrickFacts:

@@ -2,8 +2,8 @@
 
 The far side of a serial link cannot be stepped, so the emulated brick runs in real time (or
 ``time_scale`` times real time): before each request, and at least every ``IDLE_TICK_S`` of wall
-time (the server's tick), the simulation is advanced to ``(wall time since start) x time_scale``. The simulation is
-not thread-safe: every access goes through :attr:`EmulatedNxt.lock`. The server that carries the
+time (the server's tick, or :meth:`EmulatedNxt.start_clock` without a server), the simulation is
+advanced to ``(wall time since start) x time_scale``. The simulation is not thread-safe: every access goes through :attr:`EmulatedNxt.lock`. The server that carries the
 telegrams is :class:`nxtsim.link.server.EmulatorServer`; ``nxtsim serve`` is :func:`serve`.
 
 Emulated devices (protocol facts as in :mod:`nxtsim.link.lcp`):
@@ -20,11 +20,15 @@ Emulated devices (protocol facts as in :mod:`nxtsim.link.lcp`):
   device table (:mod:`nxtsim.sim.devices`) encodes for the port's type and mode.
 - the ultrasonic sensor (type 0x0B): :mod:`nxtsim.link.emulated_i2c`.
 - GETBATTERYLEVEL (mV), KEEPALIVE (the sleep limit in ms; it restarts the sleep timer: the brick
-  switches itself off and drops the link after ``sleep_limit_ms`` of brick time without one),
-  PLAYTONE (accepted, silent).
+  switches itself off and drops the link after ``sleep_limit_ms`` of brick time without one; 0:
+  never).
+- sound, mailboxes (:attr:`EmulatedNxt.mailboxes`, :mod:`nxtsim.link.mailboxes`), I/O maps
+  (:mod:`nxtsim.link.iomap`), versions, the brick's name and the other commands firmware 1.29
+  answers: :mod:`nxtsim.link.emulator_commands`.
 - files (system commands): :mod:`nxtsim.link.brick_files`. STARTPROGRAM hands the program file to
-  ``program_runner(name, rxe, brick_files)`` (a virtual machine); without one it answers 0xEC
-  NO_ACTIVE_PROGRAM and says why in the server log. The runner may return an object with
+  ``program_runner(name, rxe, brick_files)`` (a virtual machine; ``runner_factory(nxt)`` of
+  :func:`serve` makes it, and may hand it ``nxt.mailboxes``); a missing file is 0xC0, as on
+  the brick; without a runner it answers 0xEC NO_ACTIVE_PROGRAM and says why in the server log. The runner may return an object with
   ``stop()`` (called by STOPPROGRAM) and ``running`` (False once the program ended).
 """
 
@@ -40,7 +44,7 @@ from typing import Any
 
 from nxtsim.errors import NxtsimError, ProtocolError, RunError
 from nxtsim.link import emulator_commands, lcp
-from nxtsim.link.brick_facts import BrickFacts
+from nxtsim.link.brick_facts import MAX_TIME_SCALE, BrickFacts, check_time_scale
 from nxtsim.link.brick_files import BrickFileSystem
 from nxtsim.link.emulated_i2c import I2C_BYTE_MS, US_STRINGS, I2cPort
 from nxtsim.link.faults import FAULT_KINDS, Fault, parse_fault
@@ -68,19 +72,8 @@ DEFAULT_SLEEP_LIMIT_MS = 10 * 60 * 1000  # ms: the brick's default sleep timer (
 #: the emulated brick's Bluetooth address: LEGO's OUI 00:16:53, then "NXT", then the 7th byte 0
 DEFAULT_BT_ADDRESS = bytes((0x00, 0x16, 0x53, 0x4E, 0x58, 0x54, 0x00))
 LINKS = ("bluetooth", "usb")  # what the client is on: USB-only commands differ
-MAX_TIME_SCALE = 1000.0  # the fastest the emulated brick may run (x real time)
 #: ``program_runner(name, rxe, brick_files)``: runs a program file; may return a handle
 ProgramRunner = Callable[[str, bytes, dict], Any]
-
-
-def check_time_scale(time_scale: float) -> float:
-    """``time_scale`` as a float, or RunError naming the parameter and its range."""
-    ok = isinstance(time_scale, int | float) and math.isfinite(time_scale)
-    if not ok or not 0 < time_scale <= MAX_TIME_SCALE:
-        raise RunError(
-            f"time_scale must be a finite number in (0, {MAX_TIME_SCALE:g}], got {time_scale!r}"
-        )
-    return float(time_scale)
 
 
 class EmulatedNxt(BrickFacts):

@@ -22,13 +22,21 @@ and carrying the status a brick would answer; nothing else.
 
 from __future__ import annotations
 
-from nxtsim.link import direct, direct_extra, direct_replies, system, system_extra
+from nxtsim.link import (
+    direct,
+    direct_extra,
+    direct_replies,
+    system,
+    system_extra,
+    system_extra_replies,
+)
 from nxtsim.link.direct import *  # noqa: F403 - the protocol's names, re-exported
 from nxtsim.link.direct_extra import *  # noqa: F403
 from nxtsim.link.direct_replies import *  # noqa: F403
 from nxtsim.link.framing import LENGTH_PREFIX_BYTES, FrameReader, check_length, frame, unframe
 from nxtsim.link.system import *  # noqa: F403
 from nxtsim.link.system_extra import *  # noqa: F403
+from nxtsim.link.system_extra_replies import *  # noqa: F403
 from nxtsim.link.telegram import (
     DIRECT_NO_REPLY,
     DIRECT_REPLY,
@@ -52,6 +60,7 @@ __all__ = [
     *direct_replies.__all__,
     *system.__all__,
     *system_extra.__all__,
+    *system_extra_replies.__all__,
     "DIRECT_REPLY",
     "DIRECT_NO_REPLY",
     "SYSTEM_REPLY",
@@ -87,7 +96,7 @@ REPLIES: dict[int, type[direct_replies.Reply]] = {
     **direct_replies.DIRECT_REPLIES,
     **direct_extra.EXTRA_REPLIES,
     **system.SYSTEM_REPLIES,
-    **system_extra.SYSTEM_EXTRA_REPLIES,
+    **system_extra_replies.SYSTEM_EXTRA_REPLIES,
 }
 
 
