@@ -312,6 +312,10 @@ def test_iomaps_show_the_live_brick(nxt) -> None:
     ask(nxt, lcp.ReadIoMap(0x000B0001, 0, 1))
     said = [t for t in nxt.warnings if "Low Speed.mod" in t]
     assert len(said) == 2 and "not modelled" in said[0]  # one for reads, one for writes
+    # a write the brick does not act on (a motor's speed) is said, and the live value stays
+    assert ask(nxt, lcp.WriteIoMap(0x00020001, 20, b"\x10")).written == 1
+    assert any("Output.mod" in t and "writing" in t for t in nxt.warnings)
+    assert ask(nxt, lcp.ReadIoMap(0x00020001, 20, 1)).data == b"\x00"  # port A: still 0
 
 
 def test_the_display_iomap_is_the_programs_screen_or_the_bricks_own(nxt) -> None:
@@ -378,9 +382,13 @@ def test_sleep_limit_zero_means_never(nxt) -> None:
 
 
 # --- nxt-python's socket protocol: unframed telegrams cut by their own lengths -----------------
-_JOINABLE = NEW_COMMANDS.filter(lambda c: not isinstance(c, lcp.BootCommand)) | st.builds(
-    lcp.LsWrite, st.sampled_from([0, 3]), st.integers(0, 16), st.binary(min_size=1, max_size=16)
-) | st.builds(lcp.SetOutputState, st.sampled_from([0, 1, 2]), st.integers(-100, 100))
+_JOINABLE = (
+    NEW_COMMANDS.filter(lambda c: not isinstance(c, lcp.BootCommand))
+    | st.builds(
+        lcp.LsWrite, st.sampled_from([0, 3]), st.integers(0, 16), st.binary(min_size=1, max_size=16)
+    )
+    | st.builds(lcp.SetOutputState, st.sampled_from([0, 1, 2]), st.integers(-100, 100))
+)
 
 
 @settings(deadline=None)

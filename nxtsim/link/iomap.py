@@ -52,6 +52,7 @@ class Module:
     module_id: int
     iomap_size: int  # bytes
     modelled: tuple[tuple[int, int], ...]
+    writable: tuple[tuple[int, int], ...] = ()  # what a WRITEIOMAP there acts on
 
 
 def _ports(stride: int, count: int, spans: tuple[tuple[int, int], ...]) -> tuple:
@@ -59,10 +60,11 @@ def _ports(stride: int, count: int, spans: tuple[tuple[int, int], ...]) -> tuple
 
 
 MODULES: tuple[Module, ...] = (
-    Module("Comm.mod", 0x00050001, 1896, ((COMM_NAME_OFFSET, COMM_ADDRESS_OFFSET + 7),)),
+    Module("Comm.mod", 0x00050001, 1896, ((COMM_NAME_OFFSET, COMM_ADDRESS_OFFSET + 7),),
+           ((COMM_NAME_OFFSET, COMM_NAME_OFFSET + 16),)),
     Module("Input.mod", 0x00030001, 416, _ports(INPUT_STRIDE, 4, ((2, 11), (16, 17)))),
     Module("Button.mod", 0x00040001, 36, ((0, 36),)),
-    Module("Display.mod", 0x000A0001, 1720, ((DISPLAY_FLAGS_OFFSET, 919),)),
+    Module("Display.mod", 0x000A0001, 1720, ((DISPLAY_FLAGS_OFFSET, 919),), ((SCREEN_OFFSET, 919),)),
     Module("Loader.mod", 0x00090001, 8, ((4, 8),)),
     Module("Low Speed.mod", 0x000B0001, 167, ()),
     Module(
@@ -71,11 +73,11 @@ MODULES: tuple[Module, ...] = (
         100,
         _ports(OUTPUT_STRIDE, 3, ((0, 16), (19, 21), (25, 27), (28, 29))),
     ),  # fmt: skip
-    Module("Sound.mod", 0x00080001, 30, ((0, 30),)),
+    Module("Sound.mod", 0x00080001, 30, ((0, 30),), ((29, 30),)),
     Module("IOCtrl.mod", 0x00060001, 4, ()),
     Module("Command.mod", 0x00010001, 32828, ((20, 24), (32, 52))),
-    Module("Ui.mod", 0x000C0001, 40, ((4, 6), (33, 34), (35, 37))),
-)
+    Module("Ui.mod", 0x000C0001, 40, ((4, 6), (33, 34), (35, 37)), ((33, 34), (36, 37))),
+)  # fmt: skip
 _BY_ID = {m.module_id: m for m in MODULES}
 
 
@@ -137,7 +139,7 @@ class IoMaps:
             return Status.MODULE_NOT_FOUND, b""
         if offset + count > m.iomap_size:
             return Status.OUT_OF_BOUNDARY, b""
-        self._note(m, offset, count, "reads the bytes last written (zeros at first)")
+        self._note(m, offset, count, m.modelled, "reads the bytes last written (zeros at first)")
         image = self._image(m)
         return Status.SUCCESS, bytes(image[offset : offset + count])
 
@@ -148,20 +150,22 @@ class IoMaps:
             return Status.MODULE_NOT_FOUND, 0
         if offset + len(data) > m.iomap_size:
             return Status.OUT_OF_BOUNDARY, 0
-        self._note(m, offset, len(data), "keeps the bytes but nothing acts on them")
+        what = "keeps the bytes but nothing acts on them (a read shows the live values)"
+        self._note(m, offset, len(data), m.writable, what)
         self.stored[module_id][offset : offset + len(data)] = data
         self._apply(m, offset, data)
         return Status.SUCCESS, len(data)
 
-    def _note(self, m: Module, offset: int, count: int, what: str) -> None:
-        inside = any(a <= offset and offset + count <= b for a, b in m.modelled)
+    def _note(self, m: Module, offset: int, count: int, ranges: tuple, what: str) -> None:
+        inside = any(a <= offset and offset + count <= b for a, b in ranges)
         key = (m.name, 0 if "reads" in what else 1)
         if count and not inside and key not in self._noted:
             self._noted.add(key)
+            verb = "reading" if key[1] == 0 else "writing"
             self.warn(
-                f"I/O map {m.name} bytes {offset}..{offset + count - 1} are not modelled by the "
-                f"emulated brick: it {what} (modelled: "
-                + (", ".join(f"{a}..{b - 1}" for a, b in m.modelled) or "none")
+                f"I/O map {m.name} bytes {offset}..{offset + count - 1}: {verb} them is not "
+                f"modelled by the emulated brick: it {what} (modelled: "
+                + (", ".join(f"{a}..{b - 1}" for a, b in ranges) or "none")
                 + ")"
             )
 
