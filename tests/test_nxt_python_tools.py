@@ -103,6 +103,39 @@ def test_nxt_test_and_nxt_screenshot_pass_against_nxtsim_serve(serve_pty, tmp_pa
 
 
 @pytest.mark.slow
+def test_nxt_test_through_the_socket_backend_on_nxtsim_serve_tcp(tmp_path) -> None:
+    """``nxtsim serve --tcp 0``, and nxt-python's ``nxt-test`` configured for its socket backend
+    (the protocol of ``nxt-server``) at that port."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "nxtsim", "serve", "--tcp", "0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        ready, _, _ = select.select([proc.stdout], [], [], 30.0)
+        assert ready, "nxtsim serve printed nothing within 30 s"
+        line = proc.stdout.readline()
+        assert line.startswith("tcp: "), line
+        host, port = line.split(": ", 1)[1].strip().rsplit(":", 1)
+        home = tmp_path / "home"
+        home.mkdir()
+        (home / ".nxt-python.conf").write_text(
+            f"[default]\nbackends = socket\nserver_host = {host}\nserver_port = {port}\n",
+            encoding="utf-8",
+        )
+        env = dict(os.environ, HOME=str(home))
+        env.pop("PYTHONPATH", None)
+        run = subprocess.run(
+            [_tool("nxt-test"), "--no-sound"], cwd=tmp_path, env=env, capture_output=True,
+            text=True, timeout=60,
+        )  # fmt: skip
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(10)
+    assert run.returncode == 0, run.stderr
+    assert "NXT brick name: NXT" in run.stdout and "Firmware version 1.29" in run.stdout
+
+
+@pytest.mark.slow
 def test_nxt_screenshot_shows_the_running_programs_lcd(tmp_path) -> None:
     from nxtsim.vm.program import make_program_runner
 
@@ -231,9 +264,10 @@ def test_run_sleep_idle_moves_the_motor_as_a_brick_does() -> None:
     assert abs(turned - expected * ran_s) < 0.12 * expected, (turned, expected, ran_s)
 
 
-def test_the_brick_clock_runs_without_a_server_or_a_client() -> None:
+@pytest.mark.parametrize("scale", [1.0, 5.0])
+def test_the_brick_clock_runs_without_a_server_or_a_client(scale: float) -> None:
     sim = nxtsim.Simulation(arena="A", seed=0)
-    nxt = EmulatedNxt(sim, log=lambda text: None)
+    nxt = EmulatedNxt(sim, log=lambda text: None, time_scale=scale)
     nxt.start_clock()
     try:
         time.sleep(0.3)
@@ -241,4 +275,5 @@ def test_the_brick_clock_runs_without_a_server_or_a_client() -> None:
             ms = nxt.sim_ms
     finally:
         nxt.stop_clock()
-    assert 200 <= ms <= 600  # brick time followed the wall clock with nobody asking
+    # brick time followed the wall clock (times the scale) with nobody asking
+    assert 200 * scale <= ms <= 600 * scale
