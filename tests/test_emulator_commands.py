@@ -403,3 +403,18 @@ def test_the_raw_reader_cuts_joined_and_split_telegrams(cmds, data) -> None:
     for a, b in zip([0, *cuts], [*cuts, len(stream)], strict=True):
         out += reader.feed(stream[a:b])
     assert out == [bytes((HELLO,)), *telegrams] and not reader.pending
+
+
+def test_a_runner_that_takes_mailboxes_gets_the_bricks(nxt) -> None:
+    got = {}
+
+    def runner(name, rxe, files, mailboxes=None):
+        got["boxes"] = mailboxes
+        return _Program()
+
+    nxt.program_runner = runner
+    nxt.files.files["p.rxe"] = b"MindstormsNXT"
+    assert ask(nxt, lcp.StartProgram("p.rxe")).status == Status.SUCCESS
+    assert got["boxes"] is nxt.mailboxes
+    ask(nxt, lcp.MessageWrite(1, b"go\0"))
+    assert got["boxes"].read(1) == (Status.SUCCESS, b"go\0")  # what the program's VM reads

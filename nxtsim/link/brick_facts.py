@@ -4,14 +4,17 @@ program, and a clock that runs without a client (a mixin of
 
 from __future__ import annotations
 
+import inspect
 import math
 import threading
+from collections.abc import Callable
+from typing import Any
 
 from nxtsim.errors import RunError
 from nxtsim.link.iomap import SCREEN_BYTES
 from nxtsim.link.server import IDLE_TICK_S
 
-__all__ = ["BrickFacts", "MAX_TIME_SCALE", "check_time_scale"]
+__all__ = ["BrickFacts", "MAX_TIME_SCALE", "check_time_scale", "runner_extras"]
 
 MAX_TIME_SCALE = 1000.0  # the fastest the emulated brick may run (x real time)
 
@@ -24,6 +27,19 @@ def check_time_scale(time_scale: float) -> float:
             f"time_scale must be a finite number in (0, {MAX_TIME_SCALE:g}], got {time_scale!r}"
         )
     return float(time_scale)
+
+
+def runner_extras(runner: Callable[..., Any], offered: dict[str, Any]) -> dict[str, Any]:
+    """The keywords of ``offered`` that ``runner`` accepts (all of them if it takes
+    ``**kwargs``), so a program runner written for ``(name, rxe, brick_files)`` still works."""
+    try:
+        params = inspect.signature(runner).parameters.values()
+    except (TypeError, ValueError):
+        return {}
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+        return dict(offered)
+    names = {p.name for p in params if p.kind is not inspect.Parameter.POSITIONAL_ONLY}
+    return {k: v for k, v in offered.items() if k in names}
 
 
 class BrickFacts:

@@ -3,8 +3,8 @@
 The far side of a serial link cannot be stepped, so the emulated brick runs in real time (or
 ``time_scale`` times real time): before each request, and at least every ``IDLE_TICK_S`` of wall
 time (the server's tick, or :meth:`EmulatedNxt.start_clock` without a server), the simulation is
-advanced to ``(wall time since start) x time_scale``. The simulation is not thread-safe: every access goes through :attr:`EmulatedNxt.lock`. The server that carries the
-telegrams is :class:`nxtsim.link.server.EmulatorServer`; ``nxtsim serve`` is :func:`serve`.
+advanced to ``(wall time since start) x time_scale``. The simulation is not thread-safe: every
+access goes through :attr:`EmulatedNxt.lock`. The server that carries the telegrams is :class:`nxtsim.link.server.EmulatorServer`; ``nxtsim serve`` is :func:`serve`.
 
 Emulated devices (protocol facts as in :mod:`nxtsim.link.lcp`):
 
@@ -26,10 +26,12 @@ Emulated devices (protocol facts as in :mod:`nxtsim.link.lcp`):
   (:mod:`nxtsim.link.iomap`), versions, the brick's name and the other commands firmware 1.29
   answers: :mod:`nxtsim.link.emulator_commands`.
 - files (system commands): :mod:`nxtsim.link.brick_files`. STARTPROGRAM hands the program file to
-  ``program_runner(name, rxe, brick_files)`` (a virtual machine; ``runner_factory(nxt)`` of
-  :func:`serve` makes it, and may hand it ``nxt.mailboxes``); a missing file is 0xC0, as on
-  the brick; without a runner it answers 0xEC NO_ACTIVE_PROGRAM and says why in the server log. The runner may return an object with
-  ``stop()`` (called by STOPPROGRAM) and ``running`` (False once the program ended).
+  ``program_runner(name, rxe, brick_files)`` (a virtual machine), with ``mailboxes=`` the
+  brick's :class:`~nxtsim.link.mailboxes.Mailboxes` if the runner takes that keyword; a
+  missing file is 0xC0, as on the brick; without a runner it answers 0xEC NO_ACTIVE_PROGRAM and
+  says why in the server log. The runner may return an object with ``stop()`` (called by
+  STOPPROGRAM), ``running`` (False once the program ended) and ``screen`` (its LCD, for
+  READIOMAP).
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ from typing import Any
 
 from nxtsim.errors import NxtsimError, ProtocolError, RunError
 from nxtsim.link import emulator_commands, lcp
-from nxtsim.link.brick_facts import MAX_TIME_SCALE, BrickFacts, check_time_scale
+from nxtsim.link.brick_facts import MAX_TIME_SCALE, BrickFacts, check_time_scale, runner_extras
 from nxtsim.link.brick_files import BrickFileSystem
 from nxtsim.link.emulated_i2c import I2C_BYTE_MS, US_STRINGS, I2cPort
 from nxtsim.link.faults import FAULT_KINDS, Fault, parse_fault
@@ -261,7 +263,8 @@ class EmulatedNxt(BrickFacts):
         if self.program is not None:
             self._program(lcp.StopProgram())
         self.mailboxes.clear()  # the queues live in the new program's dataspace
-        self.program = (c.name, self.program_runner(c.name, rxe, self.files.files))
+        extra = runner_extras(self.program_runner, {"mailboxes": self.mailboxes})
+        self.program = (c.name, self.program_runner(c.name, rxe, self.files.files, **extra))
         return lcp.StatusReply(Status.SUCCESS, c.OPCODE)
 
     # ------------------------------------------------------------------ what other modules see

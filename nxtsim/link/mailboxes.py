@@ -10,8 +10,9 @@ Facts (``c_cmd.h``, ``cCmdMessageWrite`` / ``cCmdMessageRead`` in ``c_cmd.c``):
 - A message is at most 59 bytes including its NUL terminator (the LCP side checks the NUL).
 
 The API, used by the emulator (LCP) and by the virtual machine's MessageWrite / MessageRead
-syscalls (the emulator hands its :class:`Mailboxes` to the program runner's factory as
-``nxt.mailboxes``):
+syscalls. The emulator keeps its :class:`Mailboxes` as ``nxt.mailboxes`` (a runner factory sees
+it) and hands it to ``program_runner(name, rxe, brick_files, mailboxes=...)`` when the runner
+takes that keyword. Messages are stored as the firmware stores them: the bytes with their NUL.
 
 - ``write(box, data) -> status``: append ``data`` (bytes) to queue ``box``. Returns 0 (success),
   0xEE (INVALID_QUEUE: ``box`` not in 0..19) or 0xED (ILLEGAL_SIZE: more than 59 bytes).
