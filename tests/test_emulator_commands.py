@@ -418,3 +418,14 @@ def test_a_runner_that_takes_mailboxes_gets_the_bricks(nxt) -> None:
     assert got["boxes"] is nxt.mailboxes
     ask(nxt, lcp.MessageWrite(1, b"go\0"))
     assert got["boxes"].read(1) == (Status.SUCCESS, b"go\0")  # what the program's VM reads
+
+
+_BRICK = EmulatedNxt(nxtsim.Simulation(arena="A", seed=2), log=lambda text: None)
+
+
+@settings(deadline=None, max_examples=150)
+@given(NEW_COMMANDS)
+def test_the_brick_answers_every_new_command_with_a_reply_of_its_opcode(command) -> None:
+    reply = _BRICK.handle(lcp.encode_command(command))
+    decoded = lcp.decode_reply(reply, expect=command.OPCODE)  # well formed, the right opcode
+    assert decoded.status != Status.BAD_ARGUMENTS  # no handler fell over

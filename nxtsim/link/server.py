@@ -265,8 +265,10 @@ class EmulatorServer:
             telegrams = []  # out of step: the reader dropped its buffer; the brick ignores it
         for t in telegrams:
             if self._raw and t[0] in (HELLO, GOODBYE):
-                if t[0] == HELLO:  # the link type, at once; GOODBYE: the close follows
-                    heapq.heappush(self._events, (0.0, next(self._seq), "out", LINK_TYPE))
+                if t[0] == HELLO:  # the link type, behind any reply due; GOODBYE: a close follows
+                    due = max(self._last_byte, self._last_out_due)
+                    self._last_out_due = due
+                    heapq.heappush(self._events, (due, next(self._seq), "out", LINK_TYPE))
                 continue
             due = max(self._last_byte + self.latency_s, self._last_in_due + self.tick_s)
             self._last_in_due = due
