@@ -277,3 +277,36 @@ def test_the_brick_clock_runs_without_a_server_or_a_client(scale: float) -> None
         nxt.stop_clock()
     # brick time followed the wall clock (times the scale) with nobody asking
     assert 200 * scale <= ms <= 600 * scale
+
+
+def test_nxt_python_mailboxes_reach_the_running_program() -> None:
+    import nxt.backend.devfile as devfile
+
+    class Program:
+        running = True
+
+        def stop(self) -> None:
+            self.running = False
+
+    sim = nxtsim.Simulation(arena="A", seed=0)
+    nxt = EmulatedNxt(sim, log=lambda text: None, program_runner=lambda n, r, f: Program())
+    nxt.files.files["p.rxe"] = b"MindstormsNXT"
+    server = EmulatorServer(nxt).start()
+    try:
+        brick = next(devfile.get_backend().find(filename=server.device))
+        try:
+            brick.start_program("p.rxe")
+            brick.message_write(0, b"go")  # nxt-python adds the NUL
+            with nxt.lock:
+                assert nxt.mailboxes.read(0) == (0, b"go\0")
+                nxt.mailboxes.write(10, b"done\0")  # the program's answer in its outbox
+            assert brick.message_read(10, 3, True) == (3, b"done\0")
+            with pytest.raises(nxt_error.EmptyMailboxError):
+                brick.message_read(10, 3, True)
+            brick.stop_program()
+            with pytest.raises(nxt_error.NoActiveProgramError):
+                brick.message_write(0, b"late")
+        finally:
+            brick.close()
+    finally:
+        server.stop()

@@ -74,7 +74,7 @@ MODULES: tuple[Module, ...] = (
         _ports(OUTPUT_STRIDE, 3, ((0, 16), (19, 21), (25, 27), (28, 29))),
     ),  # fmt: skip
     Module("Sound.mod", 0x00080001, 30, ((0, 30),), ((29, 30),)),
-    Module("IOCtrl.mod", 0x00060001, 4, ()),
+    Module("IOCtrl.mod", 0x00060001, 2, ()),
     Module("Command.mod", 0x00010001, 32828, ((20, 24), (32, 52))),
     Module("Ui.mod", 0x000C0001, 40, ((4, 6), (33, 34), (35, 37)), ((33, 34), (36, 37))),
 )  # fmt: skip
