@@ -259,148 +259,42 @@ def refuse_flags_with_resume(args: argparse.Namespace) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from nxtsim.runner.run import run_task
-    from nxtsim.tasks.controller import QLearningController
-    from nxtsim.tasks.registry import load_task
     from nxtsim.vm.limits import is_program_path
 
     if is_program_path(args.controller):  # a brick program (.rxe/.nxc) runs on the virtual NXT
         from nxtsim.vm.cli import run_program_command
 
         return run_program_command(args)
-    from nxtsim.runner.resume import RunAlreadyComplete
     from nxtsim.vm.cli import refuse_program_flags
 
     refuse_program_flags(args)
     refuse_flags_with_resume(args)
+    result = _learn(args)
+    if result is None:
+        return 0
+    from nxtsim.commands._run_report import report_run
+
+    return report_run(args, result)
+
+
+def _learn(args: argparse.Namespace):
+    """The run (new, or resumed from ``--resume``): its result, or None when a resumed run was
+    already complete (said on stdout)."""
+    from nxtsim.runner.resume import RunAlreadyComplete
+    from nxtsim.runner.run import run_task
+
     debug = _debugger() if args.debug else None
-    if args.resume:
-        _say_what_resume_runs(args.resume)
-        try:
-            result = run_task(
-                resume=args.resume,
-                steps=args.steps,
-                progress=True,
-                plots=False if args.no_plots else "worker",
-                debug=debug,
-                exit_at_once=True,
-            )
-        except RunAlreadyComplete as done:
-            print(done)
-            return 0
-    else:
-        opts = options_from_args(args)
-        result = run_task(
-            opts,
-            progress=True,
-            plots=False if args.no_plots else "worker",
-            debug=debug,
-            exit_at_once=True,
-        )
-    s = result.summary
-    cls = load_task(s["controller"] if not args.resume else result.summary["controller"])
-    print(
-        f"{s['task']} in arena {s['arena']}, seed {s['seed']}: {s['steps']} steps ({s['status']}), "
-        f"{result.steps_per_s:,.0f} steps/s"
-    )
-    if issubclass(cls, QLearningController):
-        _print_policy(result, cls)
-        if s.get("exploit"):
-            from nxtsim.runner.options import resume_options
-
-            _print_exploitation(result, args.exploit or resume_options(args.resume).exploit)
-        else:
-            _print_learning(result, cls)
-    if result.out is not None:
-        print(f"files: {result.out}/ ({', '.join(result.files)})")
-    warning = battery_warning(s)
-    if warning:
-        print(f"warning: {warning}", file=sys.stderr)
-    if getattr(result, "message", None):
-        print(result.message, file=sys.stderr)
-        if result.status == "link-lost" and args.brick:
-            from nxtsim.commands.upload import link_help
-
-            print(link_help(args.brick), file=sys.stderr)
-        return 130 if result.status == "interrupted" else 3
-    return 0
-
-
-def _print_policy(result, cls) -> None:
-    """The greedy policy as the paper's table, with the task's labels."""
-    from nxtsim.learning.policy import format_policy_table
-
-    policy = [int(x) for x in result.learner.policy]
-    print()
-    print(
-        format_policy_table(
-            policy, cls.EXPECTED_POLICY, state_names=cls.STATE_NAMES, action_names=cls.ACTION_NAMES
-        )
-    )
-    print()
-
-
-def _print_learning(result, cls) -> None:
-    """Whether and when the expected policy was learned, and the fixed-point overflows."""
-    s = result.summary
-    if cls.EXPECTED_POLICY is not None:
-        learned, reached = s["learned_at_step"], s["policy_reached_at_step"]
-        print(
-            f"expected policy: {'matched' if s['expected_policy_match'] else 'not matched'}; "
-            + (f"learned at step {learned}" if learned else "not learned")
-            + (f" (first reached at step {reached})" if reached and reached != learned else "")
-        )
-        if result.out is not None:
-            from nxtsim.runner.diagnosis import why_not_learned
-
-            for line in why_not_learned(s, result.out / "steps.csv"):
-                print(f"  {line}")
-    if s["overflow_events"]:
-        first = s["overflow_details"][0]
-        print(
-            f"fixed-point overflows: {s['overflow_events']} (first at step {first['step']}, "
-            f"Q(s{first['state']},a{first['action']}), in {first.get('term', '?')})"
-        )
-
-
-def _print_exploitation(result, exploit_dir: str | None) -> None:
-    """An exploitation run: whose policy it followed and the reward it earned (no learning)."""
-    from nxtsim.runner.steps_csv import read_columns
-
-    s = result.summary
-    rewards = (
-        [float(r) for r in read_columns(result.out / "steps.csv", "reward")["reward"]]
-        if result.out is not None
-        else []
-    )
-    print(
-        f"exploitation run: the greedy policy learned in {exploit_dir}, followed without "
-        "learning or exploring"
-    )
-    if rewards:
-        print(
-            f"reward: {sum(rewards):g} over {len(rewards)} steps "
-            f"({sum(rewards) / len(rewards):.3f} per step)"
-        )
-    if s.get("expected_policy_match") is not None:
-        print(f"expected policy: {'matched' if s['expected_policy_match'] else 'not matched'}")
-
-
-def battery_warning(summary: dict) -> str | None:
-    """What to tell the user when the battery ran below the motors' stall voltage or the empty
-    cells' voltage during the run (None if it did neither)."""
-    stall_at, stall_v = summary.get("motor_stall_at_step"), summary.get("motor_stall_battery_v")
-    if stall_at:
-        return (
-            f"from step {stall_at} the battery read below {stall_v:.2f} V, where the task's "
-            f"wheel powers no longer turn the motors: from then on the robot does not move "
-            f"(lowest {summary['battery_min_v']:.2f} V); start with --battery 9.4 for fresh cells"
-        )
-    empty_at = summary.get("battery_empty_at_step")
-    if empty_at:
-        return (
-            f"from step {empty_at} the battery read below {summary['battery_empty_v']:.2f} V, the "
-            f"empty cells' voltage (lowest {summary['battery_min_v']:.2f} V): the motors turn "
-            "ever slower, so late steps learn from a weaker robot; see the battery in learning.png"
-        )
-    return None
+    common = {
+        "progress": True,
+        "plots": False if args.no_plots else "worker",
+        "debug": debug,
+        "exit_at_once": True,
+    }
+    if not args.resume:
+        return run_task(options_from_args(args), **common)
+    _say_what_resume_runs(args.resume)
+    try:
+        return run_task(resume=args.resume, steps=args.steps, **common)
+    except RunAlreadyComplete as done:
+        print(done)
+        return None
