@@ -99,9 +99,15 @@ def _real_logs(robots: dict[str, Path], base: Path) -> dict[str, Path]:
     return {name: base / name for name in robots}
 
 
+#: random-walk steps of the contact study that measures a robot's freeing shares: ~1,600 turns
+#: from each of s2 and s3 per action, so each share is known to about 0.012 (one standard error)
+#: and the fitted robot's against the true one's to about 0.017, well inside the 0.10 compared
+SHARE_STEPS = "60000"
+
+
 def _turn_shares(robot: Path) -> dict[tuple[str, str], float]:
     done = cli("analyze", "contacts", "wander-1", "--robot", str(robot), "--json", "--steps",
-               "20000", "--seed", "7", "--png", str(robot.with_suffix(".png")), timeout=300)  # fmt: skip
+               SHARE_STEPS, "--seed", "7", "--png", str(robot.with_suffix(".png")), timeout=300)  # fmt: skip
     assert done.returncode == 0, done.stderr
     rows = json.loads(done.stdout)["rows"]
     return {
@@ -130,6 +136,8 @@ def test_calibrated_robots_free_the_bar_as_the_real_ones_do(tmp_path):
         report = (tmp_path / "calibration.txt").read_text()
         assert "contact table" in report and "not pinned down by the log(s):" in report
         true, got = _turn_shares(robots[name]), _turn_shares(fitted)
+        shares = {f"{s} {a}": [true[(s, a)], got[(s, a)]] for s, a in TURNS}
+        (tmp_path / f"{name}-shares.json").write_text(json.dumps(shares))  # true, fitted
         for cell in TURNS:
             assert abs(got[cell] - true[cell]) <= 0.10, (name, cell, got, true)
         if name == "stiff":  # the spin towards the contact frees the bar ~0.95 of the time

@@ -33,7 +33,6 @@ def run(args: argparse.Namespace) -> int:
 
     from nxtsim.analysis.model import FrequentistModel, value_iteration
     from nxtsim.errors import ModelError
-    from nxtsim.learning.policy import format_policy_table
     from nxtsim.tasks.registry import find_task, task_info
 
     if not 0.0 <= args.gamma < 1.0:
@@ -52,28 +51,41 @@ def run(args: argparse.Namespace) -> int:
                 f"{args.model}: the model is {model.n_states}x{model.n_actions} but task "
                 f"{info.name} is {info.n_states}x{info.n_actions}"
             )
-    expected = info.expected if info else None
-    state_names, action_names = _names(info, model)
     unseen = [[int(s) + 1, int(a) + 1] for s, a in zip(*np.nonzero(model.unseen), strict=True)]
     if args.json:
-        out = sol.to_dict()
-        out["task"] = info.name if info else None
-        out["unseen_pairs"] = unseen
-        out["provenance"] = model.provenance
-        if expected is not None:
-            out["expected_policy_match"] = all(
-                bool(sol.policy_sets[i] & expected[i]) and sol.policy_sets[i] <= expected[i]
-                for i in range(model.n_states)
-            )
-        print(json.dumps(out, indent=2))
-        return 0
+        print(json.dumps(_solution_json(sol, model, info, unseen), indent=2))
+    else:
+        _print_solution(sol, model, info, unseen, markdown=args.markdown)
+    return 0
+
+
+def _solution_json(sol, model, info, unseen: list[list[int]]) -> dict:
+    """``--json``: the solution, the task, the pairs never seen, the model's provenance."""
+    out = sol.to_dict()
+    out["task"] = info.name if info else None
+    out["unseen_pairs"] = unseen
+    out["provenance"] = model.provenance
+    expected = info.expected if info else None
+    if expected is not None:
+        out["expected_policy_match"] = all(
+            bool(sol.policy_sets[i] & expected[i]) and sol.policy_sets[i] <= expected[i]
+            for i in range(model.n_states)
+        )
+    return out
+
+
+def _print_solution(sol, model, info, unseen: list[list[int]], markdown: bool) -> None:
+    """The optimal policy as the paper's table, then gamma, V* and the pairs never seen."""
+    from nxtsim.learning.policy import format_policy_table
+
+    state_names, action_names = _names(info, model)
     print(
         format_policy_table(
             list(sol.policy_sets),
-            expected,
+            info.expected if info else None,
             state_names=state_names,
             action_names=action_names,
-            markdown=args.markdown,
+            markdown=markdown,
             learned_header="Optimal action",
         )
     )
@@ -88,7 +100,6 @@ def run(args: argparse.Namespace) -> int:
     if unseen:
         pairs = ", ".join(f"(s{s}, a{a})" for s, a in unseen)
         print(f"warning: never seen in the data (self-loop, reward 0): {pairs}")
-    return 0
 
 
 def _names(info, model) -> tuple[list[str] | None, list[str] | None]:
