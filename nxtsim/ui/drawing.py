@@ -261,47 +261,19 @@ def draw_robot(
 
     if show_sonar and state.sonar_cm is not None:
         _draw_sonar(surf, tf, spec, state, arena)
-    hw = spec.chassis_half_width_cm
-    tyre = min(2.6, hw * 0.4)  # cm, tyre width
-    body_hw = max(spec.track_cm / 2 - tyre / 2 - 0.3, 1.0)
-    back, front = spec.chassis_back_cm, spec.chassis_front_cm
-    # the front arm carrying the bumper bar
-    pygame.draw.polygon(
-        surf,
-        COLORS["bumper_off"],
-        poly([(front, -1.2), (spec.bumper_x_cm, -1.2), (spec.bumper_x_cm, 1.2), (front, 1.2)]),
-    )
-    pygame.draw.polygon(
-        surf,
-        COLORS["chassis"],
-        poly([(back, -body_hw), (front, -body_hw), (front, body_hw), (back, body_hw)]),
-    )
-    # the NXT brick on top, over the axle and the caster end, with its screen
-    bb, bf = back + 3.0, min(0.0, front - 3.0)
-    if bf > bb + 2:
-        pygame.draw.polygon(
-            surf,
-            COLORS["brick"],
-            poly([(bb, -body_hw + 1), (bf, -body_hw + 1), (bf, body_hw - 1), (bb, body_hw - 1)]),
-        )
-    for mark in device_marks(spec):  # each sensor says how it looks (nxtsim.sim.devices)
-        pygame.draw.polygon(surf, COLORS[mark.color], poly(mark.polygon))
-    r = spec.wheel_diameter_cm / 2
-    for yc in (spec.track_cm / 2, -spec.track_cm / 2):
-        pygame.draw.polygon(
-            surf,
-            COLORS["wheel"],
-            poly(
-                [(-r, yc - tyre / 2), (r, yc - tyre / 2), (r, yc + tyre / 2), (-r, yc + tyre / 2)]
-            ),
-        )
+
+    def fill(parts: Iterable[tuple[str, Sequence[Sequence[float]]]]) -> None:
+        for color, polygon in parts:
+            if polygon:
+                pygame.draw.polygon(surf, COLORS[color], poly(polygon))
+
+    body = _body_polygons(spec)
+    fill(body[:3])  # the arm, the chassis, the brick
+    fill((m.color, m.polygon) for m in device_marks(spec))  # each sensor says how it looks
+    fill(body[3:5])  # the two wheels
     cx = tf.to_screen(_body_to_world(pose, (spec.caster_x_cm, 0.0)))
     pygame.draw.circle(surf, COLORS["caster"], cx, max(2.0, tf.px(1.2)))
-    # heading mark: a small triangle on the chassis' front
-    tip = front - 0.5
-    pygame.draw.polygon(
-        surf, COLORS["brick"], poly([(tip, 0.0), (tip - 2.5, 1.5), (tip - 2.5, -1.5)])
-    )
+    fill(body[5:])  # the heading mark
     width = max(3, int(round(tf.px(0.9))))
     left, right = bumper_polylines(bumper_points)
     for points, pressed in ((left, state.left), (right, state.right)):
@@ -309,6 +281,35 @@ def draw_robot(
         pygame.draw.lines(surf, color, False, poly(points), width)
         for p in poly(points):
             pygame.draw.circle(surf, color, p, width / 2)
+
+
+def _body_polygons(spec: RobotSpec) -> list[tuple[str, list[tuple[float, float]]]]:
+    """The robot's drawn parts in its body frame (cm), in drawing order, each with its colour
+    name: the front arm carrying the bumper bar, the chassis, the NXT brick on top (when the
+    chassis is long enough to show it), the left and right wheels, the heading mark."""
+    hw = spec.chassis_half_width_cm
+    tyre = min(2.6, hw * 0.4)  # cm, tyre width
+    body_hw = max(spec.track_cm / 2 - tyre / 2 - 0.3, 1.0)
+    back, front = spec.chassis_back_cm, spec.chassis_front_cm
+    bar_x = spec.bumper_x_cm
+    parts = [
+        ("bumper_off", [(front, -1.2), (bar_x, -1.2), (bar_x, 1.2), (front, 1.2)]),
+        ("chassis", [(back, -body_hw), (front, -body_hw), (front, body_hw), (back, body_hw)]),
+    ]
+    bb, bf = back + 3.0, min(0.0, front - 3.0)  # the brick, over the axle and the caster end
+    brick = [(bb, -body_hw + 1), (bf, -body_hw + 1), (bf, body_hw - 1), (bb, body_hw - 1)]
+    parts.append(("brick", brick if bf > bb + 2 else []))
+    r = spec.wheel_diameter_cm / 2
+    for yc in (spec.track_cm / 2, -spec.track_cm / 2):
+        parts.append(
+            (
+                "wheel",
+                [(-r, yc - tyre / 2), (r, yc - tyre / 2), (r, yc + tyre / 2), (-r, yc + tyre / 2)],
+            )
+        )
+    tip = front - 0.5  # a small triangle on the chassis' front
+    parts.append(("brick", [(tip, 0.0), (tip - 2.5, 1.5), (tip - 2.5, -1.5)]))
+    return parts
 
 
 SONAR_RAYS = 25  # rays the drawn cone is cast with (its outline's resolution)
