@@ -229,3 +229,41 @@ def test_serve_refuses_a_bad_robot_file(tmp_path):
     bad = _toml({"touch_force_n": 50.0}, tmp_path / "bad.toml")
     done = cli("serve", "--pty", "--robot", str(bad), timeout=60)
     assert done.returncode != 0 and "touch_force_n" in done.stderr and "out of range" in done.stderr
+
+
+def _as_linked_log(folder: Path, into: Path, latency_ms: float, time_scale: float) -> Path:
+    """``folder``'s run presented as a real brick's log over a link whose round trips took
+    ``latency_ms`` of wall time at ``time_scale`` (what SerialBrick writes in summary.json)."""
+    into.mkdir()
+    for name in ("steps.csv", "run.json"):
+        (into / name).write_bytes((folder / name).read_bytes())
+    summary = json.loads((folder / "summary.json").read_text())
+    summary["brick"] = "serial:/dev/pts/9"
+    summary["link"] = {"time_scale": time_scale, "latency_ms": {"mean": latency_ms}}
+    (into / "summary.json").write_text(json.dumps(summary))
+    return into
+
+
+@pytest.mark.slow
+def test_the_links_delay_is_taken_out_of_the_time_constants(tmp_path):
+    """A robot driven with its commands 30 ms late: the link's measured delay (3 ms round trips
+    at 10 x) goes into the motor fit, so the time constant found is the motor's own, and the
+    robot file has no latency (the robot under NXC on the brick has no link)."""
+    from nxtsim.analysis.calibration import CalibrationOptions, calibrate_runs
+    from nxtsim.analysis.real_log import read_run
+    from nxtsim.runner.run import RunOptions, run_task
+
+    robot = {"motor_time_constant_ms": 30.0, "command_latency_ms": 30.0}
+    run_task(RunOptions(controller="random_walk", steps=400, seed=4, out=str(tmp_path / "sim"),
+                        robot=robot), plots=False)  # fmt: skip
+    linked = _as_linked_log(tmp_path / "sim", tmp_path / "linked", 3.0, 10.0)
+    assert read_run(linked).link_delay_ms == pytest.approx(30.0)
+    unlinked = _as_linked_log(tmp_path / "sim", tmp_path / "unlinked", 0.0, 10.0)
+    only_motors = CalibrationOptions(motors_only=True)
+    cal = calibrate_runs([linked], only_motors)
+    assert cal.fields["motor_time_constant_ms"] == pytest.approx(30.0, abs=2.0)
+    assert "command_latency_ms" not in cal.fields  # the default 0 is written
+    assert "30 ms of brick time" in cal.notes["command_latency_ms"]
+    assert "command_latency_ms" not in cal.not_pinned()
+    blind = calibrate_runs([unlinked], only_motors)  # the delay unknown: the lag absorbs it
+    assert blind.fields["motor_time_constant_ms"] > 45.0

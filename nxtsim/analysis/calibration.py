@@ -16,6 +16,7 @@ and a report saying what the logs could not pin down.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Iterable
@@ -64,7 +65,11 @@ class Calibration:
 
     def not_pinned(self) -> list[str]:
         """The fields the logs could not pin down (kept at the robot description's value)."""
-        out = [n for n, ok in self.motors.pinned.items() if not ok and n in FIELD_RANGES]
+        out = [
+            n
+            for n, ok in self.motors.pinned.items()
+            if not ok and n in FIELD_RANGES and n != "command_latency_ms"  # measured, not fitted
+        ]
         if self.contacts is None:
             return out + list(CONTACT_BOX)
         return out + [n for n, ok in self.contacts.pinned.items() if not ok]
@@ -154,9 +159,14 @@ def calibrate_runs(
     if not folders:
         raise CalibrationError("give at least one run folder")
     logs = [read_run(f, default) for f in folders]
-    motors = fit_motors(logs, default)
-    fields = {**motors.robot_fields(default), "battery_v": _battery(logs)}
-    notes = _motor_notes(motors, default)
+    link_ms = _link_delay_ms(logs)  # the logs' own delay, in every fit; not the robot's
+    motors = fit_motors(logs, dataclasses.replace(default, command_latency_ms=link_ms))
+    fields = {
+        **motors.robot_fields(default),
+        "battery_v": _battery(logs),
+        "command_latency_ms": link_ms,
+    }
+    notes = _motor_notes(motors, default, link_ms)
     arena = opts.arena or str(logs[0].summary.get("arena") or "A")
     cal = Calibration(logs, motors, None, fields, notes, task=logs[0].task.NAME, arena=arena)
     usable, why = _contact_logs(logs)
@@ -187,6 +197,7 @@ def calibrate_runs(
             tuple(int(x) for x in key.split(",")): {int(k): v for k, v in c.items()}
             for key, c in got.items()
         }
+    fields["command_latency_ms"] = default.command_latency_ms  # the robot, not the link
     cal.fields = {k: v for k, v in fields.items() if v != getattr(default, k)}
     cal.seconds = time.perf_counter() - started
     return cal
@@ -199,11 +210,21 @@ def _battery(logs: list[RunLog]) -> float:
     return round(min(max(logs[0].battery_open_v, low, r.low), r.high), 2)
 
 
-def _motor_notes(motors: MotorFit, default: RobotSpec) -> dict[str, str]:
+def _link_delay_ms(logs: list[RunLog]) -> float:
+    """The median of the logs' link delays (:attr:`RunLog.link_delay_ms`), to 0.1 ms."""
+    delays = sorted(log.link_delay_ms for log in logs)
+    return round(delays[len(delays) // 2], 1)
+
+
+def _motor_notes(motors: MotorFit, default: RobotSpec, link_ms: float) -> dict[str, str]:
+    kept = f"{default.command_latency_ms:g} ms written (a program on the brick has no link)"
     notes = {
         "command_latency_ms": (
-            f"not separable from the time constants in the encoder counts: "
-            f"{default.command_latency_ms:g} kept; the time constants include the link's delay"
+            f"the link's delay, {link_ms:g} ms of brick time (the log's measured round trips x "
+            f"its time scale), was modelled in both fits and so kept out of the time "
+            f"constants; {kept}"
+            if link_ms > 0
+            else f"no link in the log(s); {kept}"
         ),
         "battery_v": "the open-circuit voltage the log started on (from its battery readings)",
     }

@@ -21,8 +21,9 @@ power level cannot separate the deadband from the speed per volt (both only scal
 speed): then the deadband keeps the robot description's value, is reported as not pinned down,
 and the others are fitted again with it fixed. The latency is never fitted: a step's count
 only sees latency + time constant (a delayed command and a slower lag lose the same degrees),
-so the robot description's latency is kept and the fitted time constants include the link's
-delay (reported as such).
+so the robot description's latency is used as given: ``nxtsim calibrate`` gives the link's
+delay it measured (:attr:`nxtsim.analysis.real_log.RunLog.link_delay_ms`), so that the time
+constants found are the motor's own.
 """
 
 from __future__ import annotations

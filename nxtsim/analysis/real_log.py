@@ -14,6 +14,7 @@ turns a folder into arrays the fits use (:class:`RunLog`) and says clearly what 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -58,6 +59,21 @@ class RunLog:
     @property
     def name(self) -> str:
         return self.folder.name or str(self.folder)
+
+    @property
+    def link_delay_ms(self) -> float:
+        """Brick time (ms) from a step's readings to its motor command taking effect: 0 for a
+        program on the brick or a simulated log; over a link, the step's measured round trip
+        (summary.json ``link.latency_ms``, wall ms) times the link's ``time_scale``. SerialBrick
+        reads the step's sensors in one burst at the step's start and sends the motors when the
+        reply is back, so the command lands about one round trip after the readings."""
+        link = self.summary.get("link")
+        if not self.real or not isinstance(link, dict):
+            return 0.0
+        latency, scale = link.get("latency_ms"), link.get("time_scale", 1.0)
+        mean = latency.get("mean") if isinstance(latency, dict) else None
+        ok = all(isinstance(x, int | float) and math.isfinite(x) and x >= 0 for x in (mean, scale))
+        return float(mean) * float(scale) if ok else 0.0
 
     def wheel_powers(self) -> np.ndarray:
         """(n, 2) the powers (%) each row's action asked of the left and right wheel."""
