@@ -79,7 +79,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--brick",
         default="sim",
-        help="sim (default), serial:/dev/rfcomm0, serial:COM3 or tcp:HOST:PORT",
+        help="sim (default), usb or usb:SERIAL (the USB cable), serial:/dev/rfcomm0, "
+        "serial:COM3 or tcp:HOST:PORT",
     )
     p.add_argument(
         "--time-scale",

@@ -1,8 +1,9 @@
 """``nxtsim upload PROG.rxe --brick SPEC``: copy a program (or any file) to the brick's flash.
 
 Uses LCP's system commands (OPEN WRITE, WRITE, CLOSE); a file of the same name is replaced. Works
-with a real NXT over Bluetooth (``serial:/dev/rfcomm0``, ``serial:COM3``) and with
-``nxtsim serve`` (``serial:/dev/pts/N``, ``tcp:HOST:PORT``). This module also holds the help text
+with a real NXT on its USB cable (``usb``, ``usb:SERIAL``) or over Bluetooth
+(``serial:/dev/rfcomm0``, ``serial:COM3``) and with ``nxtsim serve`` (``serial:/dev/pts/N``,
+``tcp:HOST:PORT``). This module also holds the help text
 that the link commands print when the brick does not answer.
 """
 
@@ -32,11 +33,16 @@ def link_help(spec: str) -> str:
     """What a user can do when the brick named by ``spec`` does not answer."""
     if spec.startswith("tcp:"):
         return f"is `nxtsim serve --tcp PORT` running, and does {spec} name its port?"
+    if spec == "usb" or spec.startswith("usb:"):
+        return (
+            "check that the NXT is switched on and its USB cable plugged in; `nxtsim bricks` "
+            "lists the bricks it finds (docs/real-robot.md: the udev rule, Zadig, libusb)"
+        )
     return (
         "check that the NXT is switched on and in range. On Linux, pair it once "
         "(bluetoothctl: pair, trust; passkey 1234) and bind it: sudo rfcomm bind 0 <NXT address> "
         "1, then use --brick serial:/dev/rfcomm0; on Windows the outgoing COM port "
-        "(serial:COM3), on macOS serial:/dev/tty.NXT-DevB. The USB cable is not a serial port "
+        "(serial:COM3), on macOS serial:/dev/tty.NXT-DevB. On the USB cable use --brick usb "
         "(see docs/real-robot.md)"
     )
 
@@ -47,8 +53,9 @@ def add_brick_argument(parser: argparse.ArgumentParser) -> None:
         "--brick",
         required=True,
         metavar="SPEC",
-        help="serial:DEVICE (Bluetooth: serial:/dev/rfcomm0, serial:COM3, "
-        "serial:/dev/tty.NXT-DevB; or the pty of nxtsim serve) or tcp:HOST:PORT",
+        help="usb or usb:SERIAL (the USB cable; nxtsim bricks lists them), serial:DEVICE "
+        "(Bluetooth: serial:/dev/rfcomm0, serial:COM3, serial:/dev/tty.NXT-DevB; or the pty of "
+        "nxtsim serve) or tcp:HOST:PORT",
     )
 
 

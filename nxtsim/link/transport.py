@@ -1,9 +1,12 @@
-"""Transports: how telegram bytes reach a brick. Each carries every telegram behind its 2-byte
-length (:mod:`nxtsim.link.framing`), as Bluetooth's serial port profile does.
+"""Transports: how telegram bytes reach a brick. The serial and TCP ones carry every telegram
+behind its 2-byte length (:mod:`nxtsim.link.framing`), as Bluetooth's serial port profile does:
 
 - :class:`SerialTransport`: a serial device file opened with pyserial (``/dev/rfcomm0`` after
   binding a paired NXT, ``COM3``, ``/dev/tty.NXT-DevB``, or the pty of ``nxtsim serve --pty``);
 - :class:`TcpTransport`: a TCP connection (``nxtsim serve --tcp PORT``).
+
+The USB cable carries each telegram as one bulk transfer without the prefix:
+:class:`nxtsim.link.usb.UsbTransport` (``usb`` or ``usb:SERIAL``; pyusb is imported only then).
 
 :func:`open_transport` opens one from a ``--brick`` value (:func:`parse_brick_spec`). Reads take
 a deadline; losing the link raises :class:`~nxtsim.errors.LinkError` naming it.
@@ -28,10 +31,16 @@ __all__ = [
     "link_name",
     "open_transport",
     "BRICK_SPEC_FORMS",
+    "USB_URL",
+    "normalise_serial",
 ]
 
 #: the ``--brick`` forms, for messages
-BRICK_SPEC_FORMS = "serial:DEVICE (e.g. serial:/dev/rfcomm0, serial:COM3) or tcp:HOST:PORT"
+BRICK_SPEC_FORMS = (
+    "usb or usb:SERIAL (the NXT on its USB cable), serial:DEVICE (e.g. serial:/dev/rfcomm0, "
+    "serial:COM3) or tcp:HOST:PORT"
+)
+USB_URL = "usb"  #: the link URL of ``--brick usb``; ``usb:SERIAL`` chooses a brick by serial
 
 
 class Transport:
@@ -210,11 +219,25 @@ def link_name(url: str) -> str:
     return "tcp:" + url[len("socket://") :] if url.startswith("socket://") else url
 
 
+def normalise_serial(text: str) -> str:
+    """A serial number as the NXT reports it over USB: its Bluetooth address without separators,
+    upper case (``00:16:53:01:02:03`` -> ``001653010203``)."""
+    return str(text).strip().replace(":", "").replace("-", "").upper()
+
+
 def parse_brick_spec(spec: str) -> str:
     """The link URL of a ``--brick`` value: the device of ``serial:DEVICE`` (``serial:COM3``,
-    ``serial:/dev/rfcomm0``) or ``socket://HOST:PORT`` of ``tcp:HOST:PORT``; RunError otherwise."""
+    ``serial:/dev/rfcomm0``), ``socket://HOST:PORT`` of ``tcp:HOST:PORT``, ``usb`` of ``usb``
+    and ``usb:SERIAL`` of ``usb:SERIAL`` (the serial number without colons, upper case);
+    RunError otherwise."""
     text = str(spec).strip()
     kind, _, rest = text.partition(":")
+    if text == USB_URL:
+        return USB_URL
+    if kind == USB_URL and rest:
+        serial = normalise_serial(rest)
+        if serial.isalnum() and serial.isascii():
+            return f"{USB_URL}:{serial}"
     if kind == "serial" and rest:
         return rest
     if kind == "tcp" and rest:
@@ -225,7 +248,11 @@ def parse_brick_spec(spec: str) -> str:
 
 
 def open_transport(url: str, *, timeout: float = 2.0) -> Transport:
-    """The transport of a link URL (a device, or ``socket://HOST:PORT``), opened."""
+    """The transport of a link URL (a device, ``socket://HOST:PORT``, ``usb[:SERIAL]``), opened."""
+    if url == USB_URL or url.startswith(USB_URL + ":"):
+        from nxtsim.link.usb import open_usb
+
+        return open_usb(url.partition(":")[2] or None, timeout=timeout)
     if url.startswith("socket://"):
         host, _, port = url[len("socket://") :].rpartition(":")
         if not port.isdigit():

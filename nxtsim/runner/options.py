@@ -51,7 +51,7 @@ class RunOptions:
     epsilon: float | None = None
     fp: int = 10000
     algorithm: str = "q"
-    brick: str = "sim"  # sim | serial:PATH | tcp:HOST:PORT
+    brick: str = "sim"  # sim | usb[:SERIAL] | serial:PATH | tcp:HOST:PORT
     time_scale: float = 1.0
     checkpoint_every: int = 500
     exploit: str | None = None  # a run folder whose greedy policy is run without learning
