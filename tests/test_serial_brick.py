@@ -254,8 +254,10 @@ def test_brick_spec_forms() -> None:
     assert parse_brick_spec("serial:/dev/rfcomm0") == "/dev/rfcomm0"
     assert parse_brick_spec("serial:COM3") == "COM3"
     assert parse_brick_spec("tcp:127.0.0.1:5000") == "socket://127.0.0.1:5000"
-    for bad in ("usb", "tcp:localhost", "serial:", "/dev/rfcomm0", "tcp:host:99999"):
-        with pytest.raises(RunError, match="serial:DEVICE .* or tcp:HOST:PORT"):
+    for bad in ("usb:", "tcp:localhost", "serial:", "/dev/rfcomm0", "tcp:host:99999"):
+        with pytest.raises(
+            RunError, match="usb or usb:SERIAL .* serial:DEVICE .* or tcp:HOST:PORT"
+        ):
             parse_brick_spec(bad)
 
 
@@ -437,9 +439,9 @@ def test_the_help_and_the_docs_agree_on_what_a_link_can_be(tmp_path) -> None:
     from pathlib import Path
 
     docs = (Path(__file__).parent.parent / "docs" / "real-robot.md").read_text()
-    assert "does **not** work with the USB cable" in docs
+    assert "udev" in docs and "Zadig" in docs and "--brick usb" in docs
     with pytest.raises(RunError) as info:
-        parse_brick_spec("usb")
+        parse_brick_spec("usb:")
     helps = [str(info.value)]
     for cmd in ("run", "upload", "fetch", "start"):
         helps.append(
@@ -451,6 +453,7 @@ def test_the_help_and_the_docs_agree_on_what_a_link_can_be(tmp_path) -> None:
             ).stdout
         )
     assert all("serial:/dev/rfcomm0" in h for h in helps)
+    assert all("usb:SERIAL" in h for h in helps)  # the USB cable is --brick usb
     assert not any("ttyUSB" in h for h in helps)  # a USB cable is not a serial port
     # the documented benchmark command runs from any folder
     assert "python -m benchmarks." not in docs

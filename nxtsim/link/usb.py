@@ -89,7 +89,9 @@ def usb_backend(backend: Any = None) -> Any:
         for part in attr.split("."):
             obj = getattr(obj, part)
     except (ImportError, AttributeError, ValueError) as exc:
-        raise LinkError(f"{BACKEND_ENV}={spec!r} names no object ({exc}): use module:attr") from None
+        raise LinkError(
+            f"{BACKEND_ENV}={spec!r} names no object ({exc}): use module:attr"
+        ) from None
     import usb.backend
 
     if not isinstance(obj, usb.backend.IBackend) and callable(obj):
@@ -222,8 +224,7 @@ def choose_brick(bricks: Sequence[UsbBrick], serial: str | None) -> UsbBrick:
         if not bricks:
             raise LinkError(f"no NXT on USB, so none with serial number {wanted}: {_NONE_HINT}")
         raise LinkError(
-            f"no NXT on USB with serial number {wanted}: found {_names(bricks)}"
-            + _problems(bricks)
+            f"no NXT on USB with serial number {wanted}: found {_names(bricks)}" + _problems(bricks)
         )
     if not bricks:
         raise LinkError(f"no NXT on USB: {_NONE_HINT}")
