@@ -125,6 +125,7 @@ def test_bricks_lists_the_brick_on_usb(bus, capsys) -> None:
     else:
         assert repr(info.name) in lines[0]
     assert "Serial ports:" in out
+    assert nxt.resets == 0  # a listing asks the name, it never resets a brick
     assert main(["bricks", "--no-names"]) == 0
     assert "GETDEVICEINFO" not in capsys.readouterr().out
 
@@ -177,6 +178,17 @@ def test_no_brick_and_permission_denied_are_clear(bus, capsys) -> None:
     assert main(["bricks"]) == 0
     out = capsys.readouterr().out
     assert "bus 1 device 5" in out and "permission denied" in out
+
+
+def test_a_brick_another_program_holds_is_busy_and_not_reset(bus, capsys) -> None:
+    nxt = standin_nxt(SERIAL_1)
+    bus(nxt)
+    nxt.held_elsewhere = True
+    assert main(["fetch", "--list", "--brick", "usb"]) == 2
+    assert "the brick is busy" in capsys.readouterr().err
+    assert main(["bricks"]) == 0
+    assert "busy" in capsys.readouterr().out
+    assert nxt.resets == 0 and not nxt.writes
 
 
 def test_without_pyusb_the_error_says_to_install_it(bus, monkeypatch) -> None:

@@ -59,6 +59,7 @@ class StandInNxt:
         self.address = address
         self.permitted = permitted
         self.plugged = True
+        self.held_elsewhere = False  # another program has claimed interface 0
         self.replies: collections.deque[bytes] = collections.deque()
         self.writes: list[bytes] = []  # every bulk OUT transfer, in order
         self.configuration = 0
@@ -153,6 +154,8 @@ class StandInBackend(usb.backend.IBackend):
 
     def set_configuration(self, dev_handle: StandInNxt, config_value: int) -> None:
         self._check(dev_handle)
+        if dev_handle.held_elsewhere:
+            raise _usb_error("Resource busy", -6, errno.EBUSY)
         dev_handle.configuration = config_value
 
     def get_configuration(self, dev_handle: StandInNxt) -> int:
@@ -171,6 +174,7 @@ class StandInBackend(usb.backend.IBackend):
 
     def reset_device(self, dev_handle: StandInNxt) -> None:
         self._check(dev_handle)
+        assert not dev_handle.held_elsewhere, "reset a brick another program holds"
         dev_handle.resets += 1
         dev_handle.replies.clear()
         dev_handle.configuration = 0

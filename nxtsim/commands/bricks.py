@@ -68,7 +68,7 @@ def usb_lines(names: bool = True, backend=None) -> list[str]:  # noqa: ANN001 - 
         text = f"  {brick.spec:<18s}"
         if names:
             try:
-                transport = UsbTransport(brick, timeout=0.5)
+                transport = UsbTransport(brick, timeout=0.5, reset=False)
             except Exception as exc:  # noqa: BLE001 - one brick's trouble is shown, not raised
                 text += f" cannot open it: {exc}"
             else:

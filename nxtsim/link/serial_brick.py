@@ -3,11 +3,11 @@
 The same controller class that learned in the simulator drives the real robot::
 
     from nxtsim.link.serial_brick import connect
-    with connect("serial:/dev/rfcomm0") as brick:     # or "serial:COM3", "tcp:127.0.0.1:5000"
+    with connect("serial:/dev/rfcomm0") as brick:     # or "usb", "serial:COM3", "tcp:127.0.0.1:5000"
         brick.on_fwd(OUT_BC, 80); brick.wait(250); brick.motor_rotation_count(OUT_B)
 
 The layers: a transport (:mod:`nxtsim.link.transport`: a serial device or TCP, each telegram
-behind its 2-byte length), an LCP client over it (:mod:`nxtsim.link.client`: retries, matching
+behind its 2-byte length; or the USB cable, :mod:`nxtsim.link.usb`), an LCP client over it (:mod:`nxtsim.link.client`: retries, matching
 replies, resyncs, statistics), the sonar's I2C exchange (:mod:`nxtsim.link.sonar`), and this Brick
 API: step pacing and read-ahead.
 
@@ -73,8 +73,8 @@ class SerialBrick:
     Parameters
     ----------
     port_url:
-        A device (``/dev/rfcomm0``, ``COM3``, ``/dev/tty.NXT-DevB``, a pty) or
-        ``socket://HOST:PORT``.
+        A device (``/dev/rfcomm0``, ``COM3``, ``/dev/tty.NXT-DevB``, a pty),
+        ``socket://HOST:PORT``, or ``usb`` / ``usb:SERIAL`` (the NXT on its USB cable).
     timeout:
         Seconds a reply may take before it counts as lost (2 s).
     time_scale:
@@ -423,8 +423,8 @@ def _close_all() -> None:
 
 
 def connect(spec: str, *, time_scale: float = 1.0, robot: Any = None, **kwargs: Any) -> SerialBrick:
-    """A :class:`SerialBrick` for a ``--brick`` value (``serial:/dev/rfcomm0``, ``serial:COM3``,
-    ``tcp:HOST:PORT``); ``robot`` (a RobotSpec) gives the wiring, else the course's."""
+    """A :class:`SerialBrick` for a ``--brick`` value (``usb``, ``usb:SERIAL``,
+    ``serial:/dev/rfcomm0``, ``serial:COM3``, ``tcp:HOST:PORT``); ``robot`` (a RobotSpec) gives the wiring, else the course's."""
     url = parse_brick_spec(spec)
     if robot is not None:
         for name in ("left_motor", "right_motor", "left_bumper", "right_bumper", "ultrasonic"):

@@ -255,20 +255,24 @@ def _problems(bricks: Sequence[UsbBrick]) -> str:
 
 class UsbTransport(Transport):
     """Telegrams as bulk transfers on an NXT's interface 0: one transfer per telegram, no length
-    prefix. ``timeout`` bounds each write (s); reads take the caller's deadline."""
+    prefix. ``timeout`` bounds each write (s); reads take the caller's deadline. ``reset=False``
+    leaves the device as it is (a listing only asks the brick its name)."""
 
-    def __init__(self, brick: UsbBrick, *, timeout: float = 2.0) -> None:
+    def __init__(self, brick: UsbBrick, *, timeout: float = 2.0, reset: bool = True) -> None:
         core, util = _pyusb()
         self._core, self._util = core, util
         self.name = brick.spec if brick.serial else f"usb ({brick.where})"
         self._device = brick.device
         self._write_ms = max(1, int(timeout * 1000))
         try:
-            if os.name != "nt":
-                # a brick left mid-transfer by an earlier client answers again after a reset
-                # (Windows' WinUSB refuses the reset, and needs none)
-                self._device.reset()
+            # first: the configuration cannot be set while another program holds the brick
+            # (busy), so a brick in use is never reset under that program
             self._device.set_configuration()
+            if reset and os.name != "nt":
+                # a brick left mid-transfer by an earlier client answers again after a reset
+                # (skipped on Windows, where a reset has been reported to lose the brick)
+                self._device.reset()
+                self._device.set_configuration()
             intf = self._device.get_active_configuration()[(0, 0)]
             self._out = util.find_descriptor(intf, custom_match=self._bulk(util.ENDPOINT_OUT))
             self._in = util.find_descriptor(intf, custom_match=self._bulk(util.ENDPOINT_IN))

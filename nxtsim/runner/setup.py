@@ -3,7 +3,7 @@
 :func:`build_simulation` is the Simulation of a run's options (arena, seed, robot, battery,
 start pose); ``nxtsim run``, ``nxtsim view``, the editor's test drive and the tests all build it
 here. :func:`open_target` gives the Brick a run drives: the one passed in, the Simulation's, or
-a real brick over ``serial:`` or ``tcp:``.
+a real brick over ``usb``, ``serial:`` or ``tcp:``.
 """
 
 from __future__ import annotations
