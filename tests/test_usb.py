@@ -130,6 +130,22 @@ def test_bricks_lists_the_brick_on_usb(bus, capsys) -> None:
     assert "GETDEVICEINFO" not in capsys.readouterr().out
 
 
+def test_a_device_info_reply_is_read_as_the_firmware_lays_it_out() -> None:
+    # 02 9B status, name (15 bytes, NUL-padded), address (7), signal (u32), free flash (u32)
+    reply = bytes((0x02, 0x9B, 0x00)) + b"CastorBot".ljust(15, b"\0")
+    reply += bytes((0x00, 0x16, 0x53, 0x01, 0x02, 0x03, 0x00)) + (0).to_bytes(4, "little")
+    reply += (81234).to_bytes(4, "little")
+    info = parse_device_info(reply)
+    assert info is not None
+    assert (info.name, info.bluetooth_address, info.free_flash_bytes) == (
+        "CastorBot",
+        "00:16:53:01:02:03",
+        81234,
+    )
+    assert parse_device_info(bytes((0x02, 0x9B, 0xBD))) is None  # "unknown command opcode"
+    assert parse_device_info(reply[:2] + b"\x87" + reply[3:]) is None  # a refusal
+
+
 def test_bricks_says_in_one_line_when_there_is_none(bus, capsys) -> None:
     bus()  # an empty bus
     assert report([], None, []) == [NOTHING_FOUND]

@@ -20,6 +20,7 @@ from __future__ import annotations
 import array
 import collections
 import errno
+import inspect
 import threading
 import time
 from types import SimpleNamespace
@@ -86,7 +87,11 @@ def standin_nxt(
     sim = nxtsim.Simulation(arena="A", seed=seed)
     sim.place_robot(35.0, 35.0, 90.0)
     nxt_kw.setdefault("log", lambda text: None)
+    if "link" in inspect.signature(EmulatedNxt).parameters:
+        nxt_kw.setdefault("link", "usb")  # an emulator that tells its links apart
     nxt = EmulatedNxt(sim, time_scale=time_scale, **nxt_kw)
+    if hasattr(nxt, "bt_address"):  # the serial number is the brick's Bluetooth address
+        nxt.bt_address = bytes.fromhex(serial) + b"\0" if len(serial) == 12 else nxt.bt_address
     return StandInNxt(nxt, serial, address=address, permitted=permitted)
 
 

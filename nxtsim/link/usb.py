@@ -149,7 +149,7 @@ def _open_problem(exc: BaseException) -> str:
     return f"cannot open it ({describe(exc)})"
 
 
-def _default_backend(core: Any) -> Any:
+def _default_backend() -> Any:
     """None (pyusb's search), or libusb-package's bundled libusb where pyusb finds none."""
     try:
         import usb.backend.libusb1 as libusb1
@@ -169,7 +169,7 @@ def _devices(backend: Any) -> list[Any]:
     core, _ = _pyusb()
     backend = usb_backend(backend)
     if backend is None:
-        backend = _default_backend(core)
+        backend = _default_backend()
     try:
         return list(
             core.find(
@@ -184,8 +184,8 @@ def _devices(backend: Any) -> list[Any]:
         ) from None
     except core.USBError as exc:
         raise LinkError(
-            f"cannot list the USB devices ({describe(exc)}): this system shows libusb no USB "
-            f"bus (on Linux, /dev/bus/usb; a container needs it passed in)"
+            f"cannot list the USB devices ({describe(exc)}): libusb could not read the USB "
+            f"buses (on Linux it needs /dev/bus/usb; a container must be given it)"
         ) from None
 
 
