@@ -75,7 +75,10 @@ def test_run_random_walk_over_usb_logs_a_run(bus, tmp_path, capsys) -> None:
     assert [int(r["step"]) for r in rows] == list(range(1, 51))
     assert all(r["x_cm"] == "" for r in rows)  # a real brick's log: no pose
     # the encoders logged are the emulated wheels' (they turned), and the run drove the robot
-    assert any(int(r["enc_left"]) != 0 for r in rows) and any(int(r["enc_right"]) for r in rows)
+    # (a step that reads no encoder logs none, as on any real brick)
+    left = [int(r["enc_left"]) for r in rows if r["enc_left"]]
+    right = [int(r["enc_right"]) for r in rows if r["enc_right"]]
+    assert len(left) > 25 and any(left) and any(right)
     x, y, _ = nxt.nxt.sim.robot_pose()
     assert (x, y) != (35.0, 35.0)
     assert nxt.nxt.counts["GETOUTPUTSTATE"] >= 50 and nxt.nxt.counts["SETOUTPUTSTATE"] >= 1
@@ -234,7 +237,8 @@ def test_serial_brick_over_usb_and_an_unplugged_cable(bus) -> None:
         for _ in range(4):
             brick.wait(250)
         turned = brick.motor_rotation_count(OUT_B)
-        assert 20 < turned < 800  # 1 s of brick time at power 60 (emulated wheels)
+        brick_s = nxt.nxt.sim_ms / 1000.0  # the brick time that passed, however loaded the host
+        assert 100 < turned < 1000 * brick_s  # >= 1 s at power 60; never beyond 1000 deg/s
         assert 6000 < brick.battery_level() < 10000
         nxt.plugged = False
         with pytest.raises(LinkError, match=f"usb:{SERIAL_1}.*USB cable plugged in"):

@@ -77,7 +77,7 @@ def standin_nxt(
     serial: str,
     *,
     seed: int = 0,
-    time_scale: float = 50.0,
+    time_scale: float = 100.0,
     address: int = 5,
     permitted: bool = True,
     **nxt_kw: Any,
