@@ -160,6 +160,17 @@ def test_bricks_says_in_one_line_when_there_is_none(bus, capsys) -> None:
         assert "  none" in out[:3]
 
 
+def test_bricks_all_lists_every_serial_port_pyserial_finds(bus, capsys) -> None:
+    from serial.tools import list_ports
+
+    bus()
+    assert main(["bricks", "--all"]) == 0
+    out = capsys.readouterr().out
+    for port in list_ports.comports():
+        assert f"serial:{port.device}" in out
+    assert {d for d, _ in serial_ports()} <= {d for d, _ in serial_ports(all_ports=True)}
+
+
 def test_two_bricks_without_a_serial_are_named(bus, tmp_path, capsys) -> None:
     bus(standin_nxt(SERIAL_1), standin_nxt(SERIAL_2, address=6))
     f = tmp_path / "a.txt"
