@@ -221,6 +221,26 @@ def test_a_brick_another_program_holds_is_busy_and_not_reset(bus, capsys) -> Non
     assert nxt.resets == 0 and not nxt.writes
 
 
+@pytest.mark.slow
+def test_the_variable_reaches_nxtsim_in_another_process(tmp_path) -> None:
+    import os
+    import subprocess
+    from pathlib import Path
+
+    tests = Path(__file__).parent
+    env = dict(os.environ, NXTSIM_USB_BACKEND="usb_standin:one_brick")
+    env["PYTHONPATH"] = os.pathsep.join([str(tests.parent), str(tests), env.get("PYTHONPATH", "")])
+    argv = [sys.executable, "-m", "nxtsim", "run", "random_walk", "--brick", "usb", "--steps",
+            "20", "--time-scale", "100", "--out", str(tmp_path / "r"), "--no-plots"]  # fmt: skip
+    r = subprocess.run(argv, capture_output=True, text=True, timeout=120, env=env)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "r" / "summary.json").read_text())["steps"] == 20
+    env.pop("NXTSIM_USB_BACKEND")  # without it, nxtsim never finds the stand-in
+    r = subprocess.run([sys.executable, "-m", "nxtsim", "bricks"], capture_output=True,
+                       text=True, timeout=120, env=env)  # fmt: skip
+    assert r.returncode == 0 and "001653010203" not in r.stdout
+
+
 def test_without_pyusb_the_error_says_to_install_it(bus, monkeypatch) -> None:
     bus(standin_nxt(SERIAL_1))
     for name in ("usb", "usb.core", "usb.util"):

@@ -243,3 +243,9 @@ class StandInBackend(usb.backend.IBackend):
     def _check(self, dev: StandInNxt) -> None:
         if not dev.plugged:
             raise _usb_error("No such device (it may have been disconnected)", -4, errno.ENODEV)
+
+
+def one_brick() -> StandInBackend:
+    """A bus with one stand-in NXT (serial 001653010203): ``NXTSIM_USB_BACKEND=usb_standin:one_brick``
+    in another process (the variable may name a callable that returns the backend)."""
+    return StandInBackend(standin_nxt("001653010203"))
