@@ -2,9 +2,9 @@
 
 The far side of a serial link cannot be stepped, so the emulated brick runs in real time (or
 ``time_scale`` times real time): before each request, and at least every ``IDLE_TICK_S`` of wall
-time (the server's tick), the simulation is advanced to ``(wall time since start) x time_scale``. The simulation is
-not thread-safe: every access goes through :attr:`EmulatedNxt.lock`. The server that carries the
-telegrams is :class:`nxtsim.link.server.EmulatorServer`; ``nxtsim serve`` is :func:`serve`.
+time (the server's tick, or :meth:`EmulatedNxt.start_clock` without a server), the simulation is
+advanced to ``(wall time since start) x time_scale``. The simulation is not thread-safe: every
+access goes through :attr:`EmulatedNxt.lock`. The server that carries the telegrams is :class:`nxtsim.link.server.EmulatorServer`; ``nxtsim serve`` is :func:`serve`.
 
 Emulated devices (protocol facts as in :mod:`nxtsim.link.lcp`):
 
@@ -20,12 +20,18 @@ Emulated devices (protocol facts as in :mod:`nxtsim.link.lcp`):
   device table (:mod:`nxtsim.sim.devices`) encodes for the port's type and mode.
 - the ultrasonic sensor (type 0x0B): :mod:`nxtsim.link.emulated_i2c`.
 - GETBATTERYLEVEL (mV), KEEPALIVE (the sleep limit in ms; it restarts the sleep timer: the brick
-  switches itself off and drops the link after ``sleep_limit_ms`` of brick time without one),
-  PLAYTONE (accepted, silent).
+  switches itself off and drops the link after ``sleep_limit_ms`` of brick time without one; 0:
+  never).
+- sound, mailboxes (:attr:`EmulatedNxt.mailboxes`, :mod:`nxtsim.link.mailboxes`), I/O maps
+  (:mod:`nxtsim.link.iomap`), versions, the brick's name and the other commands firmware 1.29
+  answers: :mod:`nxtsim.link.emulator_commands`.
 - files (system commands): :mod:`nxtsim.link.brick_files`. STARTPROGRAM hands the program file to
-  ``program_runner(name, rxe, brick_files)`` (a virtual machine); without one it answers 0xEC
-  NO_ACTIVE_PROGRAM and says why in the server log. The runner may return an object with
-  ``stop()`` (called by STOPPROGRAM) and ``running`` (False once the program ended).
+  ``program_runner(name, rxe, brick_files)`` (a virtual machine), with ``mailboxes=`` the
+  brick's :class:`~nxtsim.link.mailboxes.Mailboxes` if the runner takes that keyword; a
+  missing file is 0xC0, as on the brick; without a runner it answers 0xEC NO_ACTIVE_PROGRAM and
+  says why in the server log. The runner may return an object with ``stop()`` (called by
+  STOPPROGRAM), ``running`` (False once the program ended) and ``screen`` (its LCD, for
+  READIOMAP).
 """
 
 from __future__ import annotations
@@ -39,11 +45,14 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from nxtsim.errors import NxtsimError, ProtocolError, RunError
-from nxtsim.link import lcp
+from nxtsim.link import emulator_commands, lcp
+from nxtsim.link.brick_facts import MAX_TIME_SCALE, BrickFacts, check_time_scale, runner_extras
 from nxtsim.link.brick_files import BrickFileSystem
 from nxtsim.link.emulated_i2c import I2C_BYTE_MS, US_STRINGS, I2cPort
 from nxtsim.link.faults import FAULT_KINDS, Fault, parse_fault
+from nxtsim.link.iomap import IoMaps, SoundState
 from nxtsim.link.lcp import Status
+from nxtsim.link.mailboxes import Mailboxes
 from nxtsim.link.server import EmulatorServer
 from nxtsim.robot.brick import US_NO_ECHO
 
@@ -62,22 +71,14 @@ __all__ = [
 ]
 
 DEFAULT_SLEEP_LIMIT_MS = 10 * 60 * 1000  # ms: the brick's default sleep timer (10 min)
-MAX_TIME_SCALE = 1000.0  # the fastest the emulated brick may run (x real time)
+#: the emulated brick's Bluetooth address: LEGO's OUI 00:16:53, then "NXT", then the 7th byte 0
+DEFAULT_BT_ADDRESS = bytes((0x00, 0x16, 0x53, 0x4E, 0x58, 0x54, 0x00))
+LINKS = ("bluetooth", "usb")  # what the client is on: USB-only commands differ
 #: ``program_runner(name, rxe, brick_files)``: runs a program file; may return a handle
 ProgramRunner = Callable[[str, bytes, dict], Any]
 
 
-def check_time_scale(time_scale: float) -> float:
-    """``time_scale`` as a float, or RunError naming the parameter and its range."""
-    ok = isinstance(time_scale, int | float) and math.isfinite(time_scale)
-    if not ok or not 0 < time_scale <= MAX_TIME_SCALE:
-        raise RunError(
-            f"time_scale must be a finite number in (0, {MAX_TIME_SCALE:g}], got {time_scale!r}"
-        )
-    return float(time_scale)
-
-
-class EmulatedNxt:
+class EmulatedNxt(BrickFacts):
     """The brick: decodes a telegram, acts on the simulation, encodes the reply.
 
     ``handle(telegram)`` returns the reply telegram, or None for a no-reply command (and for
@@ -95,6 +96,7 @@ class EmulatedNxt:
         sleep_limit_ms: int = DEFAULT_SLEEP_LIMIT_MS,
         program_runner: ProgramRunner | None = None,
         log: Callable[[str], None] | None = None,
+        link: str = "bluetooth",
     ) -> None:
         self.sim = sim
         self.brick = sim.brick
@@ -108,6 +110,15 @@ class EmulatedNxt:
         self.last_keepalive_ms = 0.0
         self.asleep = False
         self.files = BrickFileSystem()
+        if link not in LINKS:
+            raise RunError(f"link must be one of {', '.join(LINKS)}, got {link!r}")
+        self.link = link
+        self.warnings: list[str] = []  # what the brick does not model, said once each
+        self.mailboxes = Mailboxes()  # the program's message queues (nxtsim.link.mailboxes)
+        self.sound = SoundState()
+        self.brick_name = b"NXT"
+        self.bt_address = DEFAULT_BT_ADDRESS
+        self.datalog_sync_time = 0
         self.program_runner = program_runner
         self.program: tuple[str, Any] | None = None  # (name, the runner's handle)
         self.log = log or (lambda text: print(text, file=sys.stderr, flush=True))
@@ -118,6 +129,8 @@ class EmulatedNxt:
         self._in = {p: (lcp.SensorType.NO_SENSOR, lcp.SensorMode.RAW) for p in range(4)}
         self._i2c = {p: I2cPort(lambda p=p: self._distance(p)) for p in range(4)}
         self._lswrites = 0
+        self.iomaps = IoMaps(self, self.warn_once)
+        self._clock_stop: threading.Event | None = None
         self.requests = 0  # telegrams handled
         self.counts: dict[str, int] = {}  # per opcode name
         low = self.faults.get("low-battery")
@@ -140,7 +153,8 @@ class EmulatedNxt:
                 else:
                     self.brick.wait(delta)
                 self.sim_ms += delta
-            if self.sim_ms - self.last_keepalive_ms > self.sleep_limit_ms:
+            limit = self.sleep_limit_ms  # 0: never sleeps, as on the brick
+            if limit and self.sim_ms - self.last_keepalive_ms > limit:
                 self.asleep = True
 
     def wake(self) -> None:
@@ -181,6 +195,9 @@ class EmulatedNxt:
         return lcp.encode_reply(reply) if want_reply else None
 
     def _execute(self, c: lcp.Command) -> lcp.Reply:
+        extra = emulator_commands.execute(self, c)  # sound, mailboxes, I/O maps, name, ...
+        if extra is not None:
+            return extra
         if c.SYSTEM:
             return self.files.execute(c)
         ok = Status.SUCCESS
@@ -210,8 +227,6 @@ class EmulatedNxt:
         if isinstance(c, lcp.KeepAlive):
             self.last_keepalive_ms = self.sim_ms
             return lcp.KeepAliveReply(ok, self.sleep_limit_ms)
-        if isinstance(c, lcp.PlayTone):
-            return lcp.StatusReply(ok, c.OPCODE)
         if isinstance(c, lcp.LsWrite | lcp.LsGetStatus | lcp.LsRead):
             return self._low_speed(c)
         return self._program(c)
@@ -232,12 +247,13 @@ class EmulatedNxt:
             if stop is not None:
                 stop()
             self.program = None
+            self.mailboxes.clear()
             return lcp.StatusReply(Status.SUCCESS, c.OPCODE)
         assert isinstance(c, lcp.StartProgram)
         rxe = self.files.files.get(c.name)
         if rxe is None:
             self.log(f"STARTPROGRAM {c.name!r}: no such file on the brick")
-            return lcp.StatusReply(Status.FILE_NOT_FOUND, c.OPCODE)
+            return lcp.StatusReply(Status.OUT_OF_RANGE, c.OPCODE)  # as 1.29: 0xC0
         if self.program_runner is None:
             self.log(
                 f"STARTPROGRAM {c.name!r}: this emulated brick has no program runner (virtual "
@@ -246,8 +262,27 @@ class EmulatedNxt:
             return lcp.StatusReply(Status.NO_ACTIVE_PROGRAM, c.OPCODE)
         if self.program is not None:
             self._program(lcp.StopProgram())
-        self.program = (c.name, self.program_runner(c.name, rxe, self.files.files))
+        self.mailboxes.clear()  # the queues live in the new program's dataspace
+        extra = runner_extras(self.program_runner, {"mailboxes": self.mailboxes})
+        self.program = (c.name, self.program_runner(c.name, rxe, self.files.files, **extra))
         return lcp.StatusReply(Status.SUCCESS, c.OPCODE)
+
+    # ------------------------------------------------------------------ what other modules see
+    def output_state(self, port: int) -> lcp.GetOutputStateReply:
+        """What GETOUTPUTSTATE answers for ``port`` (Output.mod's I/O map shows the same)."""
+        return self._execute(lcp.GetOutputState(port))
+
+    def input_values(self, port: int) -> lcp.GetInputValuesReply:
+        """What GETINPUTVALUES answers for ``port`` (Input.mod's I/O map shows the same)."""
+        return self._input_values(port)
+
+    def input_mode(self, port: int) -> int:
+        """The sensor mode SETINPUTMODE last set on ``port``."""
+        return int(self._in[port][1])
+
+    def reset_tacho_count(self, port: int) -> None:
+        """UPDATERESETCOUNT: the tacho count restarts from 0 (here the block count carries it)."""
+        self._block_offset[port] = self._raw_count(port)
 
     # ------------------------------------------------------------------ motors
     def _raw_count(self, port: int) -> int:
