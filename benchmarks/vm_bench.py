@@ -54,7 +54,7 @@ def vm_instructions_rate(repeats: int = 3) -> float:
 
 def vm_wander1_rate() -> float | None:
     """Learning steps per wall second of the NXC wander-1 with physics (None if absent)."""
-    from nxtsim.vm.run import run_program
+    from nxtsim.runner.vm_run import run_program
 
     prog = _wander1_program()
     if prog is None:

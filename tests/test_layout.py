@@ -12,8 +12,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "nxtsim"
 #: the layers of docs/design.md, lowest first; a layer may import itself and the ones before it
-LAYERS = ["errors", "files", "atomic", "robot", "arena", "sim", "link", "learning", "tasks", "runner", "analysis",
-          "ui", "vm", "gym", "commands", "cli"]  # fmt: skip
+LAYERS = ["errors", "files", "atomic", "robot", "arena", "sim", "vm", "link", "learning", "tasks", "runner",
+          "analysis", "ui", "gym", "commands", "cli"]  # fmt: skip
 TOP = {"__init__", "__main__", "controllers", "arenas", "benchmarks"}  # the entry points and data
 
 

@@ -10,9 +10,9 @@ import pytest
 from helpers import cli
 
 import nxtsim
+from nxtsim.runner.vm_run import run_program
 from nxtsim.vm import VM, load_rxe
 from nxtsim.vm.program import BrickProgram
-from nxtsim.vm.run import run_program
 
 NXC = Path(__file__).parent / "nxc"
 

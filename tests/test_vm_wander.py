@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from nxtsim.learning.fixedpoint import q_update_fixed, to_fixed
-from nxtsim.vm.run import run_program
+from nxtsim.runner.vm_run import run_program
 
 WANDER1 = Path(__file__).resolve().parents[1] / "nxc" / "wander1.rxe"
 

@@ -104,7 +104,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--checkpoint-every", type=int, default=500, help="steps between checkpoints (default 500)"
     )
     p.add_argument("--no-plots", action="store_true", help="skip learning.png and trajectory.png")
-    from nxtsim.vm.cli import add_program_arguments
+    from nxtsim.commands._program import add_program_arguments
 
     add_program_arguments(p)
 
@@ -265,11 +265,11 @@ def _run(args: argparse.Namespace) -> int:
     from nxtsim.vm.limits import is_program_path
 
     if is_program_path(args.controller):  # a brick program (.rxe/.nxc) runs on the virtual NXT
-        from nxtsim.vm.cli import run_program_command
+        from nxtsim.commands._program import run_program_command
 
         return run_program_command(args)
+    from nxtsim.commands._program import refuse_program_flags
     from nxtsim.runner.resume import RunAlreadyComplete
-    from nxtsim.vm.cli import refuse_program_flags
 
     refuse_program_flags(args)
     refuse_flags_with_resume(args)

@@ -87,11 +87,11 @@ def _view(args: argparse.Namespace) -> int:
     from nxtsim.vm.limits import is_program_path
 
     if is_program_path(args.controller):  # a brick program: its LCD beside the arena
-        from nxtsim.vm.cli import view_program_command
+        from nxtsim.commands._program import view_program_command
 
         return view_program_command(args)
 
-    from nxtsim.vm.cli import refuse_program_flags
+    from nxtsim.commands._program import refuse_program_flags
 
     refuse_program_flags(args)
     if args.debug:

@@ -1,5 +1,5 @@
 """What bounds a brick program's run, and what names one: light constants, imported by the
-command line (``nxtsim run --help`` must not load the VM) and by :mod:`nxtsim.vm.run`."""
+command line (``nxtsim run --help`` must not load the VM) and by :mod:`nxtsim.runner.vm_run`."""
 
 from __future__ import annotations
 

@@ -43,7 +43,7 @@ def view_program(
     max_instructions: int | None = None,
     instructions_per_s: float | None = None,
 ):
-    """Run ``program`` live; returns (the run's :class:`~nxtsim.vm.run.ProgramRun`, frames drawn).
+    """Run ``program`` live; returns (the run's :class:`~nxtsim.runner.vm_run.ProgramRun`, frames drawn).
 
     The run is the one ``nxtsim run`` makes (``out``: its folder, with the program's own files
     in ``brick/``; None writes nothing), within the same limits. One loop does a frame: keys to
@@ -56,8 +56,8 @@ def view_program(
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     import pygame
 
+    from nxtsim.runner.vm_run import DEFAULT_WALL_LIMIT_S, Limits, ProgramSession
     from nxtsim.vm.machine import INSTRUCTIONS_PER_S
-    from nxtsim.vm.run import DEFAULT_WALL_LIMIT_S, Limits, ProgramSession
 
     limits = Limits(time_limit_s, DEFAULT_WALL_LIMIT_S if wall_limit_s is None else wall_limit_s,
                     max_instructions)  # fmt: skip

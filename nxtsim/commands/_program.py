@@ -84,8 +84,8 @@ def program_limits(args: argparse.Namespace):
     """The run's Limits and instructions/s from the command line, checked (OptionError names
     the parameter; ``cli_flags`` shows its flag). A program takes no --steps."""
     from nxtsim.errors import RunError
+    from nxtsim.runner.vm_run import Limits, check_instructions_per_s
     from nxtsim.vm.machine import INSTRUCTIONS_PER_S
-    from nxtsim.vm.run import Limits, check_instructions_per_s
 
     if getattr(args, "steps", None) is not None:
         raise RunError(
@@ -103,7 +103,7 @@ def program_limits(args: argparse.Namespace):
 
 def run_program_command(args: argparse.Namespace) -> int:
     """Run ``args.controller`` (a .rxe/.nxc path) and print what happened."""
-    from nxtsim.vm.run import run_program
+    from nxtsim.runner.vm_run import run_program
 
     limits, ips = program_limits(args)
     result = run_program(
@@ -143,7 +143,7 @@ def run_program_command(args: argparse.Namespace) -> int:
 def view_program_command(args: argparse.Namespace) -> int:
     """``nxtsim view PROG.rxe``: the program live, the LCD beside the arena; its run folder is the
     one ``nxtsim run`` writes (``--out DIR``, else a new folder under runs/)."""
-    from nxtsim.vm.view import view_program
+    from nxtsim.ui.vm_view import view_program
 
     limits, ips = program_limits(args)
     result, frames = view_program(
