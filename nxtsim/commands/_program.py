@@ -23,6 +23,9 @@ PROGRAM_FLAGS = {
     "max_instructions": "--max-instructions",
     "buttons": "--buttons",
     "instructions_per_s": "--instructions-per-s",
+    "trace": "--trace",
+    "brick_files": "--file",
+    "messages": "--message",
 }
 
 
@@ -64,6 +67,30 @@ def add_program_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="N",
         help="the brick's speed for the CPU-time model (default 120000; 1000 to 10^7)",
+    )
+    g.add_argument(
+        "--trace",
+        choices=("bounded", "full"),
+        default=None,
+        help="trace.csv: bounded (default: equal rows coalesced, readings sampled every 50 ms, "
+        "at most 201 rows per brick second) or full (every device access)",
+    )
+    g.add_argument(
+        "--file",
+        dest="brick_files",
+        action="append",
+        default=None,
+        metavar="PATH",
+        help="put the file PATH on the virtual brick before the program starts (repeatable)",
+    )
+    g.add_argument(
+        "--message",
+        dest="messages",
+        action="append",
+        default=None,
+        metavar="BOX:TEXT",
+        help="queue TEXT in mailbox BOX (0-9: the program's inboxes) before it starts "
+        "(repeatable; as a PC's MESSAGEWRITE)",
     )
 
 
@@ -118,6 +145,9 @@ def run_program_command(args: argparse.Namespace) -> int:
         instructions_per_s=ips,
         robot=args.robot,
         plots=not args.no_plots,
+        trace=args.trace or "bounded",
+        files=args.brick_files or (),
+        messages=args.messages or (),
     )
     s = result.summary
     print(
@@ -161,6 +191,9 @@ def view_program_command(args: argparse.Namespace) -> int:
         record=args.record,
         robot=args.robot,
         out=args.out if args.out else "auto",
+        trace=args.trace or "bounded",
+        files=args.brick_files or (),
+        messages=args.messages or (),
     )
     s = result.summary
     print(

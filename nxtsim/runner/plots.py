@@ -155,13 +155,28 @@ def plot_trajectory(steps_csv: str | Path, arena, out: str | Path) -> Path:
 
 def trajectory_figure(steps_csv: str | Path, arena):
     """The figure :func:`plot_trajectory` saves (matplotlib Figure)."""
+    cols = read_columns(steps_csv, "x_cm", "y_cm")
+    xy = [(float(x), float(y)) for x, y in zip(cols["x_cm"], cols["y_cm"], strict=True) if x and y]
+    return path_figure(xy, arena)
+
+
+def plot_path(xy, arena, out: str | Path, unit: str = "steps") -> Path:
+    """:func:`plot_trajectory` of poses already read (``xy``: (x_cm, y_cm) pairs, e.g. a brick
+    program's trace read in bounded memory); ``unit`` names what one pose is."""
+    plt = _pyplot()
+    fig = path_figure(xy, arena, unit)
+    try:
+        return save_figure(fig, out)
+    finally:
+        plt.close(fig)
+
+
+def path_figure(xy, arena, unit: str = "steps"):
+    """The path of (x_cm, y_cm) poses over the arena, coloured by their order (a Figure)."""
     from matplotlib.collections import LineCollection
 
     plt = _pyplot()
-    cols = read_columns(steps_csv, "x_cm", "y_cm")
-    xy = np.array(
-        [(float(x), float(y)) for x, y in zip(cols["x_cm"], cols["y_cm"], strict=True) if x and y]
-    )
+    xy = np.array(xy, dtype=float).reshape(-1, 2)
     fig, ax = plt.subplots(figsize=(6, 6 * arena.size[1] / max(arena.size[0], 1)), dpi=100)
     draw_arena(ax, arena)
     if len(xy) > 1:
@@ -176,11 +191,11 @@ def trajectory_figure(steps_csv: str | Path, arena):
         )
         path.set_array(np.arange(1, len(xy)))
         ax.add_collection(path)
-        fig.colorbar(path, ax=ax, label="step", shrink=0.8)
+        fig.colorbar(path, ax=ax, label=unit.removesuffix("s"), shrink=0.8)
     if len(xy):
         ax.plot(xy[0, 0], xy[0, 1], "o", color="tab:red", label="start", zorder=3)
         ax.plot(xy[-1, 0], xy[-1, 1], "s", color="black", label="end", zorder=3)
         ax.legend(loc="lower left", bbox_to_anchor=(0, 1.0), ncol=2, fontsize=8, frameon=False)
-    ax.set_title(f"arena {arena.name}: path of the axle centre, {len(xy)} steps", pad=18)
+    ax.set_title(f"arena {arena.name}: path of the axle centre, {len(xy)} {unit}", pad=18)
     fig.subplots_adjust(left=0.12, right=0.95, top=0.88, bottom=0.1)  # (see learning_figure)
     return fig

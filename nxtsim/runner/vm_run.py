@@ -1,22 +1,26 @@
 """``nxtsim run PROG.rxe|PROG.nxc``: run a brick program on the simulated robot and log it.
 
-The run folder gets ``trace.csv`` (every motor command and sensor read with brick time, pose and
-battery), ``summary.json`` (instructions run, brick time, why it stopped, the files written, the
-tones), ``brick/`` (the program's own files), ``lcd.png`` and ``trajectory.png``.
+The run folder gets ``trace.csv`` (the motor commands and sensor reads with brick time, pose and
+battery; bounded by default, :mod:`nxtsim.runner.vm_trace`), ``summary.json`` (instructions run,
+brick time, why it stopped, the files written, the sounds, the messages, the warnings),
+``brick/`` (the program's own files), ``lcd.png`` and ``trajectory.png``. Before the program
+starts, ``--file`` puts data files on the virtual brick and ``--message`` fills its mailboxes.
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from nxtsim.atomic import with_filename, write_atomic, writing
-from nxtsim.errors import OptionError, ProgramError
+from nxtsim.atomic import write_atomic
+from nxtsim.errors import OptionError, ProgramError, RunError
+from nxtsim.robot.mailboxes import Mailboxes
 from nxtsim.runner.outfiles import new_run_dir
+from nxtsim.runner.vm_inputs import load_data_files, parse_messages
+from nxtsim.runner.vm_trace import TRACE_COLUMNS, ProgramTrace, check_trace_mode, read_path
 from nxtsim.vm.files import BrickFiles
 from nxtsim.vm.limits import (  # re-exported: the run's bounds
     DEFAULT_TIME_LIMIT_S,
@@ -35,8 +39,6 @@ from nxtsim.vm.syscalls import ButtonScript
 __all__ = ["ProgramRun", "ProgramSession", "Limits", "run_program", "load_program",
            "check_instructions_per_s", "TRACE_COLUMNS", "is_program_path"]  # fmt: skip
 
-TRACE_COLUMNS = ["time_ms", "kind", "port", "what", "value", "x_cm", "y_cm", "heading_deg",
-                 "battery_mv"]  # fmt: skip
 CHUNK_MS = 1000  # brick ms run between checks for Ctrl-C and the wall time, at most
 CHUNK_INSTRUCTIONS = 120_000  # instructions run between those checks, at most (~0.1 s of wall)
 
@@ -50,38 +52,6 @@ class ProgramRun:
     vm: VM
     wall_s: float
     files: dict[str, bytes] = field(default_factory=dict)
-
-
-class _Trace:
-    """trace.csv, one row per device access, with the simulated pose and the battery."""
-
-    def __init__(self, path: Path | None, sim):
-        self.sim, self.path = sim, path
-        self.rows = 0
-        with writing(path or "trace.csv"):
-            self.f = open(path, "w", encoding="utf-8", newline="") if path is not None else None
-            self.w = csv.writer(self.f) if self.f is not None else None
-            if self.w is not None:
-                self.w.writerow(TRACE_COLUMNS)
-
-    def __call__(self, tick, kind, port, what, value) -> None:
-        self.rows += 1
-        if self.w is None:
-            return
-        x, y, h = self.sim.robot_pose()
-        port_name = "" if port < 0 else (f"S{port + 1}" if kind in ("touch", "ultrasonic")
-                                          else "ABC"[port])  # fmt: skip
-        try:
-            self.w.writerow([tick, kind, port_name, what, value, f"{x:.2f}", f"{y:.2f}",
-                             f"{h:.1f}", self.sim.brick.battery_level()])  # fmt: skip
-        except OSError as exc:  # a full disk: the error names trace.csv
-            raise with_filename(exc, self.path) from None
-
-    def close(self) -> None:
-        if self.f is not None:
-            f, self.f, self.w = self.f, None, None
-            with writing(self.path):
-                f.close()
 
 
 def load_program(program: str | Path, out: Path | None = None):
@@ -163,11 +133,15 @@ class ProgramSession:
 
     def __init__(self, program, *, arena="A", seed=0, out="auto", buttons=None,
                  instructions_per_s=INSTRUCTIONS_PER_S, robot=None, sim=None,
-                 limits: Limits = Limits()):  # fmt: skip
+                 limits: Limits = Limits(), trace: str = "bounded", files=(), messages=(),
+                 mailboxes: Mailboxes | None = None):  # fmt: skip
         import nxtsim
 
         self.limits = limits.check()
         ips = check_instructions_per_s(instructions_per_s)
+        trace = check_trace_mode(trace)
+        data_files = load_data_files(files)
+        self.mailboxes = parse_messages(messages, mailboxes)
         self.script = ButtonScript(buttons)
         if not Path(program).is_file():
             raise ProgramError(f"program {program} does not exist")
@@ -180,12 +154,18 @@ class ProgramSession:
         self.sim = (
             sim if sim is not None else nxtsim.Simulation(arena=arena, seed=seed, robot=robot)
         )
-        self.trace = _Trace(out_dir / "trace.csv" if out_dir is not None else None, self.sim)
+        self.trace = ProgramTrace(out_dir / "trace.csv" if out_dir is not None else None,
+                                  self.sim, trace)  # fmt: skip
         self.files = BrickFiles(folder=out_dir / "brick" if out_dir is not None else None)
         self.files.files[self.rxe_path.name] = self.rxe_path.read_bytes()  # it takes flash
+        for name, data in data_files.items():
+            why = self.files.add(name, data)
+            if why is not None:
+                raise RunError(f"--file {name}: {why}")
         self.files.written.clear()
         self.vm = VM(self.prog, self.sim.brick, seed=seed, instructions_per_s=ips,
-                     logger=self.trace, files=self.files, buttons=self.script)  # fmt: skip
+                     logger=self.trace, files=self.files, buttons=self.script,
+                     mailboxes=self.mailboxes)  # fmt: skip
         self.limit_ms = int(round(self.limits.time_limit_s * 1000))
         self.t0 = time.perf_counter()
 
@@ -227,9 +207,10 @@ class ProgramSession:
             write_atomic(out_dir / "summary.json", json.dumps(summary, indent=1) + "\n")
             self.vm.sys.lcd.save_png(out_dir / "lcd.png")
             if plots:
-                from nxtsim.runner.plots import plot_trajectory
+                from nxtsim.runner.plots import plot_path
 
-                plot_trajectory(out_dir / "trace.csv", self.sim.arena, out_dir / "trajectory.png")
+                path = read_path(out_dir / "trace.csv")  # bounded, however long the trace
+                plot_path(path, self.sim.arena, out_dir / "trajectory.png", "trace poses")
         files = self.files
         written = {n: files.files[n] for n in files.written if n in files.files}
         return ProgramRun(summary, out_dir, self.vm, wall, written)
@@ -248,15 +229,21 @@ def run_program(
     sim=None,
     wall_limit_s: float = DEFAULT_WALL_LIMIT_S,
     max_instructions: int | None = None,
+    trace: str = "bounded",
+    files=(),
+    messages=(),
 ) -> ProgramRun:
     """Run the .rxe (or .nxc, compiled with nbc) ``program`` on a simulated robot in ``arena``
     until it ends or a bound stops it: ``time_limit_s`` brick seconds, ``wall_limit_s`` wall
     seconds, ``max_instructions`` instructions; ``out=None`` writes nothing. The summary's
-    ``status`` and ``stopped_because`` say which (a limit name, or the program's end)."""
+    ``status`` and ``stopped_because`` say which (a limit name, or the program's end).
+
+    ``trace``: ``"bounded"`` (default) or ``"full"``; ``files``: paths put on the virtual brick
+    first; ``messages``: ``"BOX:TEXT"`` strings queued in its mailboxes first."""
     limits = Limits(time_limit_s, wall_limit_s, max_instructions)
     session = ProgramSession(program, arena=arena, seed=seed, out=out, buttons=buttons,
                              instructions_per_s=instructions_per_s, robot=robot, sim=sim,
-                             limits=limits)  # fmt: skip
+                             limits=limits, trace=trace, files=files, messages=messages)  # fmt: skip
     from nxtsim.runner.loop import StopOnSignal
 
     reason, error = None, None
@@ -313,9 +300,20 @@ def _summary(session: ProgramSession, reason: str | None, error: str | None, wal
         "wall_s": round(wall, 3),
         "motor_commands": vm.io.motor_commands,
         "trace_rows": session.trace.rows,
+        "trace": session.trace.counts(),
         "files_written": {n: files.written[n] for n in sorted(files.written)},
         "free_flash_bytes": files.free_bytes(),
-        "tones": vm.sys.tones,
+        "tones": vm.sys.sound.tones,
+        "tones_played": vm.sys.sound.tones_played,
+        "sound_files": vm.sys.sound.files,
+        "sound_files_played": vm.sys.sound.files_played,
+        "messages_written": vm.sys.messages_written,
+        "messages_read": vm.sys.messages_read,
+        "mailboxes_left": {
+            str(box): [m.split(b"\0", 1)[0].decode("latin-1") for m in msgs]
+            for box, msgs in session.mailboxes.pending().items()
+        },
+        "brick_name": vm.sys.maps.brick_name,
         "lcd_updates": vm.sys.lcd.updates,
         "warnings": list(files.warnings) + list(vm.sys.warnings),
         "final_pose": {"x_cm": round(x, 2), "y_cm": round(y, 2), "heading_deg": round(h, 1)},

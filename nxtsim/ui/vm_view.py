@@ -42,6 +42,9 @@ def view_program(
     wall_limit_s: float | None = None,
     max_instructions: int | None = None,
     instructions_per_s: float | None = None,
+    trace: str = "bounded",
+    files=(),
+    messages=(),
 ):
     """Run ``program`` live; returns (the run's :class:`~nxtsim.runner.vm_run.ProgramRun`, frames drawn).
 
@@ -63,7 +66,8 @@ def view_program(
                     max_instructions)  # fmt: skip
     session = ProgramSession(program, arena=arena, seed=seed, out=out, buttons=buttons,
                              instructions_per_s=instructions_per_s or INSTRUCTIONS_PER_S,
-                             robot=robot, limits=limits)  # fmt: skip
+                             robot=robot, limits=limits, trace=trace, files=files,
+                             messages=messages)  # fmt: skip
     pygame.display.init()
     pygame.font.init()
     try:

@@ -26,8 +26,11 @@ def nbc_path() -> str | None:
 def compile_nxc(
     source: str | Path, out: str | Path | None = None, extra: list[str] | None = None
 ) -> Path:
-    """Compile ``source`` (.nxc) to ``out`` (.rxe, default: next to the source) and return it."""
-    src = Path(source)
+    """Compile ``source`` (.nxc) to ``out`` (.rxe, default: next to the source) and return it.
+
+    Both paths are made absolute first: nbc runs in the source's folder (so that the program's
+    own ``#include`` files are found), wherever the caller's working folder is."""
+    src = Path(source).absolute()
     if not src.is_file():
         raise ProgramError(f"NXC source {src} does not exist")
     exe = nbc_path()
@@ -35,12 +38,12 @@ def compile_nxc(
         raise ProgramError(
             f"cannot compile {src.name}: the NXC compiler nbc is not installed; " + NBC_INSTALL_HINT
         )
-    dest = Path(out) if out is not None else src.with_suffix(".rxe")
+    dest = (Path(out) if out is not None else src.with_suffix(".rxe")).absolute()
     dest.parent.mkdir(parents=True, exist_ok=True)
     cmd = [exe, "-q", f"-O={dest}", *(extra or []), str(src)]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=COMPILE_TIMEOUT_S,
-                              cwd=str(src.parent.resolve()))  # fmt: skip
+                              cwd=str(src.parent))  # fmt: skip
     except subprocess.TimeoutExpired:
         raise ProgramError(f"nbc did not finish compiling {src} in {COMPILE_TIMEOUT_S} s") from None
     output = "\n".join(

@@ -54,6 +54,25 @@ class BrickFiles:
         """What ``FreeMemory`` reports: user flash not taken by files."""
         return max(0, USER_FLASH_BYTES - self.used_bytes())
 
+    def add(self, name: str, data: bytes) -> str | None:
+        """Put a whole file on the brick before the program starts (a download); None, or why
+        the brick would refuse it (a name of 1-19 printable ASCII characters, the free flash)."""
+        if not 1 <= len(name) <= FILENAME_LENGTH or not all(32 <= ord(c) < 127 for c in name):
+            return (
+                f"the brick's file names are 1-{FILENAME_LENGTH} printable ASCII characters "
+                f"(15.3 as NXC writes them), got {name!r}"
+            )
+        old = self.files.pop(name, None)
+        if _sectors(len(data)) > self.free_bytes():
+            if old is not None:
+                self.files[name] = old
+            return (
+                f"{name} ({len(data):,} bytes, {_sectors(len(data)):,} in flash sectors) does not "
+                f"fit the {self.free_bytes():,} bytes of flash left of {USER_FLASH_BYTES:,}"
+            )
+        self.files[name] = bytes(data)
+        return None
+
     # ------------------------------------------------------------------ operations
     def _new_handle(self) -> int | None:
         for h in range(MAX_HANDLES):

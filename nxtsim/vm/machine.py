@@ -41,6 +41,13 @@ class VM:
         The CPU-time model: how many instructions the brick runs in one second.
     logger:
         Called as ``logger(tick_ms, kind, port, what, value)`` for every device access.
+    files, buttons:
+        The brick's files (:class:`~nxtsim.vm.files.BrickFiles`) and the button script.
+    mailboxes:
+        The brick's message queues (:class:`~nxtsim.robot.mailboxes.Mailboxes`); the emulated
+        brick passes its own, so that LCP MESSAGEWRITE/MESSAGEREAD reach the program.
+    brick_name:
+        The name the Comm module's BrickData holds (``BrickDataName``).
     """
 
     def __init__(
@@ -52,6 +59,8 @@ class VM:
         logger: Callable | None = None,
         files=None,
         buttons=None,
+        mailboxes=None,
+        brick_name: str = "NXT",
     ):
         if instructions_per_s < 1000:
             raise ProgramError(
@@ -80,7 +89,8 @@ class VM:
         self.io = BrickIO(self, brick)
         from nxtsim.vm.syscalls import SyscallState
 
-        self.sys = SyscallState(self, files=files, buttons=buttons)
+        self.sys = SyscallState(self, files=files, buttons=buttons, mailboxes=mailboxes,
+                                brick_name=brick_name)  # fmt: skip
         self.ops = decode_program(self)
 
     # ------------------------------------------------------------------ clock and devices

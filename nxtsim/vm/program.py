@@ -4,6 +4,11 @@
 The emulator calls ``program_runner(name, rxe_bytes, brick_files)`` when a client starts a
 program; it then moves time on with :meth:`BrickProgram.advance` instead of ``brick.wait`` while
 the program runs (the program's VM advances the world itself, up to the same brick time).
+
+Mailboxes: give :func:`make_program_runner` the brick's
+:class:`~nxtsim.robot.mailboxes.Mailboxes` (``mailboxes=``) and every program it starts reads and
+writes those queues, so the emulator's LCP MESSAGEWRITE/MESSAGEREAD reach it. Starting a program
+empties them, as the firmware's program activation does.
 """
 
 from __future__ import annotations
@@ -11,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from nxtsim.errors import ProgramError
+from nxtsim.robot.mailboxes import Mailboxes
 from nxtsim.vm.files import BrickFiles
 from nxtsim.vm.machine import INSTRUCTIONS_PER_S, VM
 from nxtsim.vm.rxe import parse_rxe
@@ -29,11 +35,15 @@ class BrickProgram:
         brick_files: dict[str, bytes] | None = None,
         seed: int = 0,
         instructions_per_s: float = INSTRUCTIONS_PER_S,
+        mailboxes: Mailboxes | None = None,
     ):
         self.name = name
         self.files = BrickFiles(brick_files)
-        self.vm = VM(parse_rxe(rxe_bytes, name), brick, seed=seed,
-                     instructions_per_s=instructions_per_s, files=self.files)  # fmt: skip
+        self.mailboxes = mailboxes if mailboxes is not None else Mailboxes()
+        prog = parse_rxe(rxe_bytes, name)
+        self.mailboxes.clear()  # the firmware empties the queues when a program starts
+        self.vm = VM(prog, brick, seed=seed, instructions_per_s=instructions_per_s,
+                     files=self.files, mailboxes=self.mailboxes)  # fmt: skip
         self.stop_reason: str | None = None
         self.error: str | None = None
 
@@ -71,10 +81,13 @@ class BrickProgram:
         self.vm.shutdown()
 
 
-def make_program_runner(brick, seed: int = 0) -> Callable[[str, bytes, dict], BrickProgram]:
-    """A ``program_runner(name, rxe_bytes, brick_files)`` for the emulated brick on ``brick``."""
+def make_program_runner(
+    brick, seed: int = 0, mailboxes: Mailboxes | None = None
+) -> Callable[[str, bytes, dict], BrickProgram]:
+    """A ``program_runner(name, rxe_bytes, brick_files)`` for the emulated brick on ``brick``;
+    its programs use ``mailboxes`` (the brick's queues; None: each program its own)."""
 
     def program_runner(name: str, rxe_bytes: bytes, brick_files: dict) -> BrickProgram:
-        return BrickProgram(brick, name, rxe_bytes, brick_files, seed=seed)
+        return BrickProgram(brick, name, rxe_bytes, brick_files, seed=seed, mailboxes=mailboxes)
 
     return program_runner

@@ -1,10 +1,11 @@
 """SYSCALL: the firmware's system calls, ids as in LEGO 1.29's table (``c_cmd.c:159-211``).
 
 Each implementation takes the VM and the ids of the argument cluster's members, in the order the
-firmware's wrapper documents (``ArgV[0]`` is the result). Modelled: the file system, sound tones,
-the LCD, the buttons, the low-speed port, RandomNumber, GetStartTick, KeepAlive and IOMapRead of
-the fields NXC reads. Others (Bluetooth, messages, high speed, datalog, ...) and the enhanced
-firmware's ids (48 and above) stop loading with a message naming them.
+firmware's wrapper documents (``ArgV[0]`` is the result). Modelled: the file system, sound
+(tones and files, logged), the LCD, the buttons, the low-speed port, RandomNumber, GetStartTick,
+KeepAlive, the mailboxes (MessageWrite/MessageRead) and IOMapRead/IOMapWrite of the modelled
+modules (:mod:`nxtsim.vm.iomap`). Others (Bluetooth, high speed, datalog, colour sensor, ...) and
+the enhanced firmware's ids (48 and above) stop loading with a message naming them.
 """
 
 from __future__ import annotations
@@ -13,6 +14,9 @@ from nxtsim.errors import ProgramError
 from nxtsim.vm.syscalls.devices import DEVICE_CALLS, ButtonScript, SyscallState
 from nxtsim.vm.syscalls.display import DISPLAY_CALLS
 from nxtsim.vm.syscalls.files import FILE_CALLS
+from nxtsim.vm.syscalls.iomap import IOMAP_CALLS
+from nxtsim.vm.syscalls.messages import MESSAGE_CALLS
+from nxtsim.vm.syscalls.sound import SOUND_CALLS
 
 __all__ = ["build_syscall", "SyscallState", "ButtonScript", "SYSCALL_NAMES"]
 
@@ -27,7 +31,8 @@ SYSCALL_NAMES = (
     "CommHSCheckStatus", "ReadSemData", "WriteSemData", "ComputeCalibValue",
     "UpdateCalibCacheInfo", "DatalogWrite", "DatalogGetTimes", "SetSleepTimeout", "ListFiles",
 )  # fmt: skip
-_CALLS = {**FILE_CALLS, **DISPLAY_CALLS, **DEVICE_CALLS}
+_CALLS = {**FILE_CALLS, **DISPLAY_CALLS, **DEVICE_CALLS, **SOUND_CALLS, **MESSAGE_CALLS,
+          **IOMAP_CALLS}  # fmt: skip
 
 
 def build_syscall(vm, sid: int, members: list[int], nxt: int, where: str):
