@@ -151,11 +151,6 @@ class ProgramSession:
             out_dir.mkdir(parents=True, exist_ok=True)
         self.out = out_dir
         self.prog, self.rxe_path = load_program(program, out_dir)
-        self.sim = (
-            sim if sim is not None else nxtsim.Simulation(arena=arena, seed=seed, robot=robot)
-        )
-        self.trace = ProgramTrace(out_dir / "trace.csv" if out_dir is not None else None,
-                                  self.sim, trace)  # fmt: skip
         self.files = BrickFiles(folder=out_dir / "brick" if out_dir is not None else None)
         self.files.files[self.rxe_path.name] = self.rxe_path.read_bytes()  # it takes flash
         for name, data in data_files.items():
@@ -163,6 +158,11 @@ class ProgramSession:
             if why is not None:
                 raise RunError(f"--file {name}: {why}")
         self.files.written.clear()
+        self.sim = (
+            sim if sim is not None else nxtsim.Simulation(arena=arena, seed=seed, robot=robot)
+        )
+        self.trace = ProgramTrace(out_dir / "trace.csv" if out_dir is not None else None,
+                                  self.sim, trace)  # fmt: skip
         self.vm = VM(self.prog, self.sim.brick, seed=seed, instructions_per_s=ips,
                      logger=self.trace, files=self.files, buttons=self.script,
                      mailboxes=self.mailboxes)  # fmt: skip
