@@ -142,3 +142,16 @@ def test_io_map_fields_read_the_state_behind_them(vm):
     assert read_iomap(vm, "Sound.mod", 26, 2)[1] == bytes([0x02, 0x03])  # RUNNING, TONE
     assert write_iomap(vm, "Input.mod", 8, b"\x01") == 0  # SensorType of S1: a switch
     assert vm.io.inp[0][0] == 1
+
+
+def test_the_emulated_brick_can_read_a_running_programs_screen():
+    """LCP READIOMAP of the display module (what nxt-screenshot asks) by module id."""
+    sim = nxtsim.Simulation(arena="A", seed=0)
+    prog = BrickProgram(sim.brick, "iomap.rxe", (NXC / "iomap.rxe").read_bytes(), {})
+    while prog.running:
+        prog.advance(100)
+    display_id, normal = 0x000A0001, 119  # Display.mod, its normal screen (8 lines x 100)
+    assert prog.read_iomap(display_id, normal + 4 * 100 + 50, 2) == (0, b"\xff\x81")
+    assert prog.read_iomap(display_id, normal, 64)[1] == bytes(prog.vm.sys.lcd.buf[:64])
+    assert prog.write_iomap("Display.mod", normal, b"\x0f") == 0
+    assert prog.vm.sys.lcd.buf[0] == 0x0F

@@ -100,7 +100,9 @@ def run(args: argparse.Namespace) -> int:
 
     _check_flags(args)
     return serve(
-        runner_factory=lambda nxt: make_program_runner(nxt.brick, seed=args.seed),
+        runner_factory=lambda nxt: make_program_runner(
+            nxt.brick, seed=args.seed, mailboxes=getattr(nxt, "mailboxes", None)
+        ),
         arena=args.arena,
         seed=args.seed,
         pty=args.tcp is None,

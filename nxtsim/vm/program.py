@@ -18,6 +18,7 @@ from collections.abc import Callable
 from nxtsim.errors import ProgramError
 from nxtsim.robot.mailboxes import Mailboxes
 from nxtsim.vm.files import BrickFiles
+from nxtsim.vm.iomap import read_iomap, write_iomap
 from nxtsim.vm.machine import INSTRUCTIONS_PER_S, VM
 from nxtsim.vm.rxe import parse_rxe
 
@@ -70,6 +71,16 @@ class BrickProgram:
             self._end(reason)
         vm.tick = max(vm.tick, goal)  # a program that ended does not stop the clock
         vm.sync()
+
+    def read_iomap(self, module: str | int, offset: int, count: int) -> tuple[int, bytes]:
+        """The program's view of a module's I/O map (name or id, e.g. Display.mod 0x000A0001
+        from 119 for the screen, as LCP READIOMAP asks): (status, bytes); see
+        :func:`nxtsim.vm.iomap.read_iomap` (a status of the VM's: 0, or negative)."""
+        return read_iomap(self.vm, module, offset, count)
+
+    def write_iomap(self, module: str | int, offset: int, data: bytes) -> int:
+        """LCP WRITEIOMAP into the program's I/O map; the VM's status."""
+        return write_iomap(self.vm, module, offset, data)
 
     def stop(self) -> None:
         """STOPPROGRAM: end the program now, closing its files."""
