@@ -15,7 +15,7 @@ from nxtsim.robot.mailboxes import (
     STAT_MSG_EMPTY_MAILBOX,
     Mailboxes,
 )
-from nxtsim.runner.vm_run import run_program
+from nxtsim.runner.vm_run import BrickInputs, run_program
 from nxtsim.vm import VM, load_rxe
 from nxtsim.vm.iomap import LDR_MODULENOTFOUND, read_iomap, write_iomap
 from nxtsim.vm.program import BrickProgram
@@ -53,8 +53,8 @@ def test_mailboxes_keep_five_messages_and_the_firmware_status_codes():
 
 
 def test_a_program_reads_its_inbox_answers_and_plays_a_sound_file(tmp_path):
-    r = run_program(NXC / "messages.rxe", out=tmp_path, plots=False, messages=["0:hello"],
-                    files=[_rso(tmp_path, 4000, 8000)])  # fmt: skip
+    inputs = BrickInputs(messages=("0:hello",), files=(_rso(tmp_path, 4000, 8000),))
+    r = run_program(NXC / "messages.rxe", out=tmp_path, plots=False, inputs=inputs)
     s = r.summary
     assert s["status"] == "finished"
     lines = _lines(r, "messages.txt")

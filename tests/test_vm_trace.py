@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import nxtsim
-from nxtsim.runner.vm_run import run_program
+from nxtsim.runner.vm_run import BrickInputs, run_program
 from nxtsim.runner.vm_trace import MAX_ROWS_PER_S, SAMPLE_MS, ProgramTrace, read_path
 
 NXC = Path(__file__).parent / "nxc"
@@ -52,7 +52,8 @@ def test_20_s_of_a_tight_onfwd_loop_stay_a_few_rows(tmp_path):
 
 
 def test_full_trace_writes_every_access(tmp_path):
-    r = run_program(LOOP, out=tmp_path, time_limit_s=0.05, plots=False, trace="full")
+    r = run_program(LOOP, out=tmp_path, time_limit_s=0.05, plots=False,
+                    inputs=BrickInputs(trace="full"))  # fmt: skip
     t = r.summary["trace"]
     assert t["mode"] == "full" and t["rows"] == t["events"] == len(_rows(tmp_path / "trace.csv"))
     assert t["rows"] > 1000
@@ -101,7 +102,7 @@ def test_the_path_is_read_back_in_bounded_memory(tmp_path):
 
 PEAK_RSS = textwrap.dedent("""
     import resource, sys
-    from nxtsim.runner.vm_run import run_program
+    from nxtsim.runner.vm_run import BrickInputs, run_program
     r = run_program(sys.argv[1], out=sys.argv[2], time_limit_s=float(sys.argv[3]), plots=True)
     print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, r.summary["trace"]["rows"])
 """)

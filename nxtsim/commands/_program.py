@@ -10,6 +10,7 @@ from nxtsim.vm.limits import DEFAULT_TIME_LIMIT_S, DEFAULT_WALL_LIMIT_S
 
 __all__ = [
     "add_program_arguments",
+    "program_inputs",
     "program_limits",
     "refuse_program_flags",
     "run_program_command",
@@ -68,6 +69,11 @@ def add_program_arguments(p: argparse.ArgumentParser) -> None:
         metavar="N",
         help="the brick's speed for the CPU-time model (default 120000; 1000 to 10^7)",
     )
+    _add_brick_inputs(g)
+
+
+def _add_brick_inputs(g) -> None:
+    """What the virtual brick gets before the program starts, and how the run is traced."""
     g.add_argument(
         "--trace",
         choices=("bounded", "full"),
@@ -128,6 +134,14 @@ def program_limits(args: argparse.Namespace):
     return limits, check_instructions_per_s(ips)
 
 
+def program_inputs(args: argparse.Namespace):
+    """The run's BrickInputs from the command line (--buttons, --file, --message, --trace)."""
+    from nxtsim.runner.vm_inputs import BrickInputs
+
+    return BrickInputs(args.buttons, tuple(args.brick_files or ()), tuple(args.messages or ()),
+                       args.trace or "bounded")  # fmt: skip
+
+
 def run_program_command(args: argparse.Namespace) -> int:
     """Run ``args.controller`` (a .rxe/.nxc path) and print what happened."""
     from nxtsim.runner.vm_run import run_program
@@ -138,16 +152,11 @@ def run_program_command(args: argparse.Namespace) -> int:
         arena=args.arena,
         seed=args.seed,
         out=args.out if args.out else "auto",
-        time_limit_s=limits.time_limit_s,
-        wall_limit_s=limits.wall_limit_s,
-        max_instructions=limits.max_instructions,
-        buttons=args.buttons,
+        limits=limits,
+        inputs=program_inputs(args),
         instructions_per_s=ips,
         robot=args.robot,
         plots=not args.no_plots,
-        trace=args.trace or "bounded",
-        files=args.brick_files or (),
-        messages=args.messages or (),
     )
     s = result.summary
     print(
@@ -180,10 +189,8 @@ def view_program_command(args: argparse.Namespace) -> int:
         args.controller,
         arena=args.arena,
         seed=args.seed,
-        buttons=args.buttons,
-        time_limit_s=limits.time_limit_s,
-        wall_limit_s=limits.wall_limit_s,
-        max_instructions=limits.max_instructions,
+        limits=limits,
+        inputs=program_inputs(args),
         instructions_per_s=ips,
         speed=args.speed,
         size=args.size,
@@ -191,9 +198,6 @@ def view_program_command(args: argparse.Namespace) -> int:
         record=args.record,
         robot=args.robot,
         out=args.out if args.out else "auto",
-        trace=args.trace or "bounded",
-        files=args.brick_files or (),
-        messages=args.messages or (),
     )
     s = result.summary
     print(

@@ -5,6 +5,7 @@ as a PC's MESSAGEWRITE would)."""
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 
 from nxtsim.errors import RunError
@@ -12,7 +13,20 @@ from nxtsim.files import read_binary_file
 from nxtsim.robot.mailboxes import MAX_MESSAGE_BYTES, QUEUE_COUNT, Mailboxes
 from nxtsim.vm.files import USER_FLASH_BYTES
 
-__all__ = ["load_data_files", "parse_messages"]
+__all__ = ["BrickInputs", "load_data_files", "parse_messages"]
+
+
+@dataclass(frozen=True)
+class BrickInputs:
+    """What a program run gives the virtual brick, and how it logs it: the button script
+    (``"120:right,300:enter"``), data files put on the brick first (``--file``), messages queued
+    in its mailboxes first (``"BOX:TEXT"``, ``--message``), the trace mode (``"bounded"`` or
+    ``"full"``, ``--trace``)."""
+
+    buttons: str | None = None
+    files: tuple[str | Path, ...] = ()
+    messages: tuple[str, ...] = ()
+    trace: str = "bounded"
 
 
 def load_data_files(paths: Iterable[str | Path]) -> dict[str, bytes]:

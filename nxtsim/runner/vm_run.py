@@ -12,14 +12,14 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from nxtsim.atomic import write_atomic
 from nxtsim.errors import OptionError, ProgramError, RunError
 from nxtsim.robot.mailboxes import Mailboxes
 from nxtsim.runner.outfiles import new_run_dir
-from nxtsim.runner.vm_inputs import load_data_files, parse_messages
+from nxtsim.runner.vm_inputs import BrickInputs, load_data_files, parse_messages
 from nxtsim.runner.vm_trace import TRACE_COLUMNS, ProgramTrace, check_trace_mode, read_path
 from nxtsim.vm.files import BrickFiles
 from nxtsim.vm.limits import (  # re-exported: the run's bounds
@@ -36,7 +36,7 @@ from nxtsim.vm.machine import INSTRUCTIONS_PER_S, VM
 from nxtsim.vm.rxe import load_rxe
 from nxtsim.vm.syscalls import ButtonScript
 
-__all__ = ["ProgramRun", "ProgramSession", "Limits", "run_program", "load_program",
+__all__ = ["ProgramRun", "ProgramSession", "Limits", "BrickInputs", "run_program", "load_program",
            "check_instructions_per_s", "TRACE_COLUMNS", "is_program_path"]  # fmt: skip
 
 CHUNK_MS = 1000  # brick ms run between checks for Ctrl-C and the wall time, at most
@@ -131,18 +131,19 @@ class ProgramSession:
     what ``nxtsim run`` and ``nxtsim view`` share. :meth:`advance` runs a chunk of brick time
     within the limits; :meth:`finish` ends the program and writes the folder."""
 
-    def __init__(self, program, *, arena="A", seed=0, out="auto", buttons=None,
-                 instructions_per_s=INSTRUCTIONS_PER_S, robot=None, sim=None,
-                 limits: Limits = Limits(), trace: str = "bounded", files=(), messages=(),
+    def __init__(self, program, *, arena="A", seed=0, out="auto",
+                 inputs: BrickInputs | None = None, instructions_per_s=INSTRUCTIONS_PER_S,
+                 robot=None, sim=None, limits: Limits = Limits(),
                  mailboxes: Mailboxes | None = None):  # fmt: skip
         import nxtsim
 
         self.limits = limits.check()
         ips = check_instructions_per_s(instructions_per_s)
-        trace = check_trace_mode(trace)
-        data_files = load_data_files(files)
-        self.mailboxes = parse_messages(messages, mailboxes)
-        self.script = ButtonScript(buttons)
+        inputs = inputs or BrickInputs()
+        trace = check_trace_mode(inputs.trace)
+        data_files = load_data_files(inputs.files)
+        self.mailboxes = parse_messages(inputs.messages, mailboxes)
+        self.script = ButtonScript(inputs.buttons)
         if not Path(program).is_file():
             raise ProgramError(f"program {program} does not exist")
         name = Path(program).stem
@@ -227,23 +228,31 @@ def run_program(
     robot=None,
     plots: bool = True,
     sim=None,
-    wall_limit_s: float = DEFAULT_WALL_LIMIT_S,
-    max_instructions: int | None = None,
-    trace: str = "bounded",
-    files=(),
-    messages=(),
+    limits: Limits | None = None,
+    inputs: BrickInputs | None = None,
 ) -> ProgramRun:
     """Run the .rxe (or .nxc, compiled with nbc) ``program`` on a simulated robot in ``arena``
-    until it ends or a bound stops it: ``time_limit_s`` brick seconds, ``wall_limit_s`` wall
-    seconds, ``max_instructions`` instructions; ``out=None`` writes nothing. The summary's
-    ``status`` and ``stopped_because`` say which (a limit name, or the program's end).
+    until it ends or a bound stops it: ``time_limit_s`` brick seconds, or ``limits`` (brick
+    seconds, wall seconds, instructions: :class:`Limits`, instead of ``time_limit_s``);
+    ``out=None`` writes nothing. The summary's ``status`` and ``stopped_because`` say which (a
+    limit name, or the program's end).
 
-    ``trace``: ``"bounded"`` (default) or ``"full"``; ``files``: paths put on the virtual brick
-    first; ``messages``: ``"BOX:TEXT"`` strings queued in its mailboxes first."""
-    limits = Limits(time_limit_s, wall_limit_s, max_instructions)
-    session = ProgramSession(program, arena=arena, seed=seed, out=out, buttons=buttons,
+    ``inputs``: the buttons, data files, messages and trace mode (:class:`BrickInputs`);
+    ``buttons`` is a shorthand for ``BrickInputs(buttons=...)``."""
+    if limits is None:
+        limits = Limits(time_limit_s, DEFAULT_WALL_LIMIT_S)
+    elif time_limit_s != DEFAULT_TIME_LIMIT_S:
+        raise OptionError(
+            "time_limit", "give the brick time once: time_limit_s or limits", time_limit_s
+        )
+    inputs = inputs or BrickInputs()
+    if buttons is not None:
+        if inputs.buttons is not None:
+            raise OptionError("buttons", "give the button script once: buttons or inputs", buttons)
+        inputs = replace(inputs, buttons=buttons)
+    session = ProgramSession(program, arena=arena, seed=seed, out=out, inputs=inputs,
                              instructions_per_s=instructions_per_s, robot=robot, sim=sim,
-                             limits=limits, trace=trace, files=files, messages=messages)  # fmt: skip
+                             limits=limits)  # fmt: skip
     from nxtsim.runner.loop import StopOnSignal
 
     reason, error = None, None

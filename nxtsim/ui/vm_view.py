@@ -20,6 +20,7 @@ LCD_SCALE = 4  # screen pixels per LCD pixel
 TRAIL_POINTS = 3000  # poses kept for the trail
 SPEED_STEP = 2.0  # factor of one + or - key press
 MAX_CHUNK_MS = 2000  # brick ms run per frame at most ("max" speed)
+VIEW_TIME_LIMIT_S = 60.0  # brick seconds a view runs when no limits are given
 
 
 def _keymap(pygame) -> dict:
@@ -31,27 +32,25 @@ def view_program(
     program: str | Path,
     arena="A",
     seed: int = 0,
-    buttons: str | None = None,
-    time_limit_s: float = 60.0,
     speed: float = 1.0,
     size: tuple[int, int] = (1200, 720),
     window: bool = True,
     record: str | None = None,
     robot=None,
     out: str | Path | None = None,
-    wall_limit_s: float | None = None,
-    max_instructions: int | None = None,
+    limits=None,
     instructions_per_s: float | None = None,
-    trace: str = "bounded",
-    files=(),
-    messages=(),
+    inputs=None,
 ):
-    """Run ``program`` live; returns (the run's :class:`~nxtsim.runner.vm_run.ProgramRun`, frames drawn).
+    """Run ``program`` live; returns (the run's :class:`~nxtsim.runner.vm_run.ProgramRun`,
+    frames drawn).
 
     The run is the one ``nxtsim run`` makes (``out``: its folder, with the program's own files
-    in ``brick/``; None writes nothing), within the same limits. One loop does a frame: keys to
-    buttons, a chunk of brick time, the arena, the LCD, the text. SIGTERM and Ctrl-C end the
-    program and keep the folder, as closing the window does.
+    in ``brick/``; None writes nothing), within the same ``limits``
+    (:class:`~nxtsim.runner.vm_run.Limits`; default 60 s of brick time) and with the same
+    ``inputs`` (:class:`~nxtsim.runner.vm_inputs.BrickInputs`: buttons, files, messages, trace).
+    One loop does a frame: keys to buttons, a chunk of brick time, the arena, the LCD, the text.
+    SIGTERM and Ctrl-C end the program and keep the folder, as closing the window does.
     """
     import os
 
@@ -59,15 +58,13 @@ def view_program(
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     import pygame
 
-    from nxtsim.runner.vm_run import DEFAULT_WALL_LIMIT_S, Limits, ProgramSession
+    from nxtsim.runner.vm_run import BrickInputs, Limits, ProgramSession
     from nxtsim.vm.machine import INSTRUCTIONS_PER_S
 
-    limits = Limits(time_limit_s, DEFAULT_WALL_LIMIT_S if wall_limit_s is None else wall_limit_s,
-                    max_instructions)  # fmt: skip
-    session = ProgramSession(program, arena=arena, seed=seed, out=out, buttons=buttons,
+    session = ProgramSession(program, arena=arena, seed=seed, out=out,
+                             inputs=inputs or BrickInputs(),
                              instructions_per_s=instructions_per_s or INSTRUCTIONS_PER_S,
-                             robot=robot, limits=limits, trace=trace, files=files,
-                             messages=messages)  # fmt: skip
+                             robot=robot, limits=limits or Limits(VIEW_TIME_LIMIT_S))  # fmt: skip
     pygame.display.init()
     pygame.font.init()
     try:
