@@ -91,6 +91,11 @@ class SyscallState:
         self.maps = MapState(brick_name)
         self._randoms: list[int] = []
 
+    @property
+    def tones(self) -> list[dict]:
+        """The tones played so far (the first ones: :attr:`Sound.tones`)."""
+        return self.sound.tones
+
     def note(self, warning: str) -> None:
         """Record a warning once (summary.json ``warnings``)."""
         if warning not in self.warnings:
