@@ -69,11 +69,10 @@ class Field:
 
 @dataclass(frozen=True)
 class Module:
-    """One firmware module: its name as programs give it, its id, its map's size in bytes."""
+    """One firmware module: its name as programs give it, its id, the fields modelled."""
 
     name: str
     module_id: int
-    size: int
     fields: tuple[Field, ...]
 
 
@@ -223,30 +222,30 @@ SOUND_FIELDS = (
 )  # fmt: skip
 
 MODULES: tuple[Module, ...] = (
-    Module("Command.mod", 0x00010001, 32828, (
+    Module("Command.mod", 0x00010001, (
         Field("Tick", 20, 4, "I", lambda vm: vm.tick_now() & 0xFFFFFFFF),
         Field("ProgStatus", 28, 1, "B", lambda vm: PROG_RUNNING),
         Field("Awake", 29, 1, "B", lambda vm: 1),
         Field("FileName", 32, FILENAME_BYTES, "s", lambda vm: _cstr(vm.prog.name, FILENAME_BYTES)),
     )),
-    Module("Output.mod", 0x00020001, 3 * OUTPUT_PORT_BYTES + 2, _output_fields()),
-    Module("Input.mod", 0x00030001, 4 * INPUT_PORT_BYTES + 4 * 84, _input_fields()),
-    Module("Button.mod", 0x00040001, 36, _button_fields()),
-    Module("Comm.mod", 0x00050001, 1126 + 31 + 1000, (
+    Module("Output.mod", 0x00020001, _output_fields()),
+    Module("Input.mod", 0x00030001, _input_fields()),
+    Module("Button.mod", 0x00040001, _button_fields()),
+    Module("Comm.mod", 0x00050001, (
         Field("BrickDataName", 1126, NAME_BYTES, "s",
               lambda vm: _cstr(vm.sys.maps.brick_name, NAME_BYTES), _set_brick_name),
     )),
-    Module("IOCtrl.mod", 0x00060001, 2, ()),
-    Module("Sound.mod", 0x00080001, 30, SOUND_FIELDS),
-    Module("Loader.mod", 0x00090001, 8, (
+    Module("IOCtrl.mod", 0x00060001, ()),
+    Module("Sound.mod", 0x00080001, SOUND_FIELDS),
+    Module("Loader.mod", 0x00090001, (
         Field("FreeUserFlash", 4, 4, "I", lambda vm: vm.sys.files.free_bytes()),
     )),
-    Module("Display.mod", 0x000A0001, 1719, (
+    Module("Display.mod", 0x000A0001, (
         Field("Flags", 117, 1, "B", lambda vm: vm.sys.maps.display_flags, _set_display_flags),
         Field("Normal", 119, LCD_BYTES, "s", lambda vm: bytes(vm.sys.lcd.buf), _set_screen),
     )),
-    Module("Low Speed.mod", 0x000B0001, 166, ()),
-    Module("Ui.mod", 0x000C0001, 41, (
+    Module("Low Speed.mod", 0x000B0001, ()),
+    Module("Ui.mod", 0x000C0001, (
         Field("BatteryVoltage", 4, 2, "H", _battery),
         Field("SleepTimeout", 33, 1, "B", lambda vm: vm.sys.maps.sleep_timeout_min,
               lambda vm, v: setattr(vm.sys.maps, "sleep_timeout_min", v)),
