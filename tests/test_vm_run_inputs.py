@@ -2,6 +2,7 @@
 on the virtual brick first: ``--file PATH`` and ``--message BOX:TEXT`` (issue 18, item 3)."""
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -97,3 +98,15 @@ def test_program_options_are_refused_for_a_learning_run(tmp_path, capsys):
     for extra in (["--trace", "full"], ["--message", "0:x"], ["--file", "a.txt"]):
         assert main(["run", "wander-1", "--steps", "5", "--out", str(tmp_path / "o"), *extra]) == 2
         assert "applies to brick programs" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_view_takes_the_same_inputs_and_prints_the_warnings(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "nxtsim", "view", str(NXC / "messages.rxe"),
+                        "--no-window", "--speed", "max", "--message", "0:from view",
+                        "--out", str(tmp_path / "v")], capture_output=True, text=True,
+                       timeout=120, env={**os.environ, "SDL_VIDEODRIVER": "dummy"})  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    lines = (tmp_path / "v" / "brick" / "messages.txt").read_bytes().decode().split("\r\n")
+    assert lines[:2] == ["0", "from view"]
+    assert "warning: SoundPlayFile('beep.rso'): no such file on the virtual brick" in r.stderr

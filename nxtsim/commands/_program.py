@@ -207,6 +207,8 @@ def view_program_command(args: argparse.Namespace) -> int:
     )
     for name, size in s["files_written"].items():
         print(f"  wrote {name} ({size} bytes)")
+    for w in s["warnings"]:
+        print(f"warning: {w}", file=sys.stderr)
     if result.out is not None:
         print(f"files: {result.out}/ (trace.csv, summary.json, brick/, lcd.png)")
     if args.record:
