@@ -3,6 +3,7 @@ programs compiled by nbc call SoundPlayFile, MessageRead/MessageWrite and IOMapR
 and the run logs or models each of them as firmware 1.29 does."""
 
 import struct
+import time
 from pathlib import Path
 
 import pytest
@@ -155,3 +156,36 @@ def test_the_emulated_brick_can_read_a_running_programs_screen():
     assert prog.read_iomap(display_id, normal, 64)[1] == bytes(prog.vm.sys.lcd.buf[:64])
     assert prog.write_iomap("Display.mod", normal, b"\x0f") == 0
     assert prog.vm.sys.lcd.buf[0] == 0x0F
+
+
+def test_nxt_python_talks_to_a_real_program_on_the_emulated_brick():
+    """nxt-python's message_write reaches the NXC program's ReceiveMessage on ``nxtsim serve``'s
+    brick (the VM as its program runner), and its SendResponseString comes back through
+    message_read: the brick's mailboxes, the VM's and the LCP side's, are one object."""
+    devfile = pytest.importorskip("nxt.backend.devfile")
+    nxt_error = pytest.importorskip("nxt.error")
+    from nxtsim.link.emulator import EmulatedNxt, EmulatorServer
+    from nxtsim.vm.program import make_program_runner
+
+    sim = nxtsim.Simulation(arena="A", seed=0)
+    nxt = EmulatedNxt(sim, log=lambda text: None, program_runner=make_program_runner(sim.brick))
+    nxt.files.files["messages.rxe"] = (NXC / "messages.rxe").read_bytes()
+    server = EmulatorServer(nxt).start()
+    try:
+        brick = next(devfile.get_backend().find(filename=server.device))
+        try:
+            brick.start_program("messages.rxe")
+            brick.message_write(0, b"hi brick")  # nxt-python adds the NUL
+            deadline = time.monotonic() + 10
+            while True:  # the program polls its inbox every 10 ms of brick time
+                try:
+                    answer = brick.message_read(10, 0, True)
+                    break
+                except nxt_error.EmptyMailboxError:
+                    assert time.monotonic() < deadline, "the program never answered"
+                    time.sleep(0.02)
+            assert answer == (0, b"echo hi brick\0")
+        finally:
+            brick.close()
+    finally:
+        server.stop()

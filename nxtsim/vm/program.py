@@ -5,10 +5,9 @@ The emulator calls ``program_runner(name, rxe_bytes, brick_files)`` when a clien
 program; it then moves time on with :meth:`BrickProgram.advance` instead of ``brick.wait`` while
 the program runs (the program's VM advances the world itself, up to the same brick time).
 
-Mailboxes: give :func:`make_program_runner` the brick's
-:class:`~nxtsim.robot.mailboxes.Mailboxes` (``mailboxes=``) and every program it starts reads and
-writes those queues, so the emulator's LCP MESSAGEWRITE/MESSAGEREAD reach it. Starting a program
-empties them, as the firmware's program activation does.
+Mailboxes: the emulator passes its own queues (``program_runner(..., mailboxes=nxt.mailboxes)``)
+and the program's MessageRead/MessageWrite use them, so LCP MESSAGEWRITE/MESSAGEREAD reach it.
+Starting a program empties them, as the firmware's program activation does.
 """
 
 from __future__ import annotations
@@ -36,7 +35,7 @@ class BrickProgram:
         brick_files: dict[str, bytes] | None = None,
         seed: int = 0,
         instructions_per_s: float = INSTRUCTIONS_PER_S,
-        mailboxes: Mailboxes | None = None,
+        mailboxes=None,
     ):
         self.name = name
         self.files = BrickFiles(brick_files)
@@ -72,6 +71,12 @@ class BrickProgram:
         vm.tick = max(vm.tick, goal)  # a program that ended does not stop the clock
         vm.sync()
 
+    @property
+    def screen(self) -> bytes:
+        """The LCD as the brick's display buffer (800 bytes, Display.mod's ``Normal`` layout):
+        what READIOMAP of the display, and so ``nxt-screenshot``, shows of this program."""
+        return bytes(self.vm.sys.lcd.buf)
+
     def read_iomap(self, module: str | int, offset: int, count: int) -> tuple[int, bytes]:
         """The program's view of a module's I/O map (name or id, e.g. Display.mod 0x000A0001
         from 119 for the screen, as LCP READIOMAP asks): (status, bytes); see
@@ -92,13 +97,17 @@ class BrickProgram:
         self.vm.shutdown()
 
 
-def make_program_runner(
-    brick, seed: int = 0, mailboxes: Mailboxes | None = None
-) -> Callable[[str, bytes, dict], BrickProgram]:
-    """A ``program_runner(name, rxe_bytes, brick_files)`` for the emulated brick on ``brick``;
-    its programs use ``mailboxes`` (the brick's queues; None: each program its own)."""
+def make_program_runner(brick, seed: int = 0, mailboxes=None) -> Callable[..., BrickProgram]:
+    """A ``program_runner(name, rxe_bytes, brick_files, mailboxes=None)`` for the emulated brick
+    on ``brick``. Its programs use the ``mailboxes`` the emulator passes at STARTPROGRAM (its
+    ``nxt.mailboxes``), else the ones given here, else each program its own. Any object with
+    ``write(box, data)``, ``read(box, remove)`` and ``clear()`` will do
+    (:class:`nxtsim.robot.mailboxes.Mailboxes`, :class:`nxtsim.link.mailboxes.Mailboxes`)."""
+    default = mailboxes
 
-    def program_runner(name: str, rxe_bytes: bytes, brick_files: dict) -> BrickProgram:
-        return BrickProgram(brick, name, rxe_bytes, brick_files, seed=seed, mailboxes=mailboxes)
+    def program_runner(name: str, rxe_bytes: bytes, brick_files: dict,
+                       mailboxes=None) -> BrickProgram:  # fmt: skip
+        boxes = mailboxes if mailboxes is not None else default
+        return BrickProgram(brick, name, rxe_bytes, brick_files, seed=seed, mailboxes=boxes)
 
     return program_runner
