@@ -45,7 +45,7 @@ def test_mailboxes_keep_five_messages_and_the_firmware_status_codes():
     boxes = Mailboxes()
     for i in range(7):
         assert boxes.write(3, f"{i}\0".encode()) == 0
-    assert len(boxes.queues[3]) == MESSAGES_PER_QUEUE and boxes.dropped == 2
+    assert boxes.size(3) == MESSAGES_PER_QUEUE and boxes.dropped == 2 and boxes.size(20) == 0
     assert boxes.read(3, remove=False) == (0, b"2\0")  # the two oldest went
     assert [boxes.read(3)[1] for _ in range(5)] == [f"{i}\0".encode() for i in range(2, 7)]
     assert boxes.read(3) == (STAT_MSG_EMPTY_MAILBOX, b"")

@@ -15,11 +15,14 @@ Firmware 1.29 facts (``c_cmd.h``, ``c_cmd.c``: ``cCmdMessageWrite``, ``cCmdMessa
   with no program running the firmware answers ERR_NO_PROG (the caller's check).
 
 One object per brick, so that the program's VM and the emulated brick's LCP side can hold the
-same queues. Not thread-safe by itself: the emulated brick calls it under its lock.
+same queues; thread-safe. The same API as :mod:`nxtsim.link.mailboxes` (``write``, ``read``,
+``size``, ``clear``, ``dropped``), with the statuses as the firmware's signed NXT_STATUS (the
+same bytes: -18 is 0xEE).
 """
 
 from __future__ import annotations
 
+import threading
 from collections import deque
 
 __all__ = [
@@ -53,11 +56,13 @@ class Mailboxes:
     def __init__(self) -> None:
         self.queues: list[deque[bytes]] = [deque() for _ in range(QUEUE_COUNT)]
         self.dropped = 0  # messages pushed out of a full queue
+        self._lock = threading.Lock()
 
     def clear(self) -> None:
         """Empty every queue (a program starts)."""
-        for q in self.queues:
-            q.clear()
+        with self._lock:
+            for q in self.queues:
+                q.clear()
 
     def write(self, box: int, data: bytes) -> int:
         """Queue ``data`` in ``box``; the firmware's status (0, ERR_INVALID_QUEUE,
@@ -66,30 +71,33 @@ class Mailboxes:
             return ERR_INVALID_QUEUE
         if len(data) > MAX_MESSAGE_BYTES:
             return ERR_INVALID_SIZE
-        q = self.queues[box]
-        if len(q) >= MESSAGES_PER_QUEUE:
-            q.popleft()
-            self.dropped += 1
-        q.append(bytes(data))
+        with self._lock:
+            q = self.queues[box]
+            if len(q) >= MESSAGES_PER_QUEUE:
+                q.popleft()
+                self.dropped += 1
+            q.append(bytes(data))
         return NO_ERR
 
-    def size(self, box: int) -> tuple[int, int]:
-        """(status, bytes of the next message in ``box``): STAT_MSG_EMPTY_MAILBOX and 0 when
-        there is none."""
+    def size(self, box: int) -> int:
+        """Messages waiting in ``box`` (0 for a queue that does not exist)."""
         if not 0 <= box < QUEUE_COUNT:
-            return ERR_INVALID_QUEUE, 0
-        q = self.queues[box]
-        return (NO_ERR, len(q[0])) if q else (STAT_MSG_EMPTY_MAILBOX, 0)
+            return 0
+        with self._lock:
+            return len(self.queues[box])
 
     def read(self, box: int, remove: bool = True) -> tuple[int, bytes]:
         """(status, the oldest message of ``box``, or b"" with STAT_MSG_EMPTY_MAILBOX or
         ERR_INVALID_QUEUE); ``remove`` takes it out of the queue."""
-        status, _ = self.size(box)
-        if status != NO_ERR:
-            return status, b""
-        q = self.queues[box]
-        return NO_ERR, (q.popleft() if remove else q[0])
+        if not 0 <= box < QUEUE_COUNT:
+            return ERR_INVALID_QUEUE, b""
+        with self._lock:
+            q = self.queues[box]
+            if not q:
+                return STAT_MSG_EMPTY_MAILBOX, b""
+            return NO_ERR, (q.popleft() if remove else q[0])
 
     def pending(self) -> dict[int, list[bytes]]:
         """The messages still queued, by box (empty boxes left out)."""
-        return {i: list(q) for i, q in enumerate(self.queues) if q}
+        with self._lock:
+            return {i: list(q) for i, q in enumerate(self.queues) if q}
