@@ -14,7 +14,8 @@ from nxtsim.link import lcp
 from nxtsim.link.emulator import EmulatedNxt
 from nxtsim.link.iomap import MODULES, SCREEN_OFFSET
 from nxtsim.link.lcp import Status
-from nxtsim.link.mailboxes import QUEUE_DEPTH, Mailboxes
+from nxtsim.robot.mailboxes import MESSAGES_PER_QUEUE as QUEUE_DEPTH
+from nxtsim.robot.mailboxes import Mailboxes
 
 u8 = st.integers(0, 0xFF)
 u16 = st.integers(0, 0xFFFF)
@@ -207,9 +208,10 @@ def test_mailboxes_need_a_program_and_keep_the_firmwares_queues(nxt) -> None:
 
 
 def test_the_mailbox_api_the_vm_uses() -> None:
+    """One model for the VM and LCP: the firmware's signed statuses are LCP's bytes."""
     boxes = Mailboxes()
-    assert boxes.write(0, b"x" * 60) == Status.ILLEGAL_SIZE
-    assert boxes.write(-1, b"x\0") == Status.INVALID_QUEUE
+    assert boxes.write(0, b"x" * 60) & 0xFF == Status.ILLEGAL_SIZE
+    assert boxes.write(-1, b"x\0") & 0xFF == Status.INVALID_QUEUE
     assert boxes.read(19) == (Status.MAILBOX_EMPTY, b"")
     assert boxes.write(19, b"a\0") == 0 and boxes.size(19) == 1
     boxes.clear()

@@ -22,12 +22,12 @@ Emulated devices (protocol facts as in :mod:`nxtsim.link.lcp`):
 - GETBATTERYLEVEL (mV), KEEPALIVE (the sleep limit in ms; it restarts the sleep timer: the brick
   switches itself off and drops the link after ``sleep_limit_ms`` of brick time without one; 0:
   never).
-- sound, mailboxes (:attr:`EmulatedNxt.mailboxes`, :mod:`nxtsim.link.mailboxes`), I/O maps
+- sound, mailboxes (:attr:`EmulatedNxt.mailboxes`, :mod:`nxtsim.robot.mailboxes`), I/O maps
   (:mod:`nxtsim.link.iomap`), versions, the brick's name and the other commands firmware 1.29
   answers: :mod:`nxtsim.link.emulator_commands`.
 - files (system commands): :mod:`nxtsim.link.brick_files`. STARTPROGRAM hands the program file to
   ``program_runner(name, rxe, brick_files)`` (a virtual machine), with ``mailboxes=`` the
-  brick's :class:`~nxtsim.link.mailboxes.Mailboxes` if the runner takes that keyword; a
+  brick's :class:`~nxtsim.robot.mailboxes.Mailboxes` if the runner takes that keyword; a
   missing file is 0xC0, as on the brick; without a runner it answers 0xEC NO_ACTIVE_PROGRAM and
   says why in the server log. The runner may return an object with ``stop()`` (called by
   STOPPROGRAM), ``running`` (False once the program ended) and ``screen`` (its LCD, for
@@ -52,9 +52,9 @@ from nxtsim.link.emulated_i2c import I2C_BYTE_MS, US_STRINGS, I2cPort
 from nxtsim.link.faults import FAULT_KINDS, Fault, parse_fault
 from nxtsim.link.iomap import IoMaps, SoundState
 from nxtsim.link.lcp import Status
-from nxtsim.link.mailboxes import Mailboxes
 from nxtsim.link.server import EmulatorServer
 from nxtsim.robot.brick import US_NO_ECHO
+from nxtsim.robot.mailboxes import Mailboxes
 
 __all__ = [
     "FAULT_KINDS",
@@ -114,7 +114,7 @@ class EmulatedNxt(BrickFacts):
             raise RunError(f"link must be one of {', '.join(LINKS)}, got {link!r}")
         self.link = link
         self.warnings: list[str] = []  # what the brick does not model, said once each
-        self.mailboxes = Mailboxes()  # the program's message queues (nxtsim.link.mailboxes)
+        self.mailboxes = Mailboxes()  # the program's message queues (nxtsim.robot.mailboxes)
         self.sound = SoundState()
         self.brick_name = b"NXT"
         self.bt_address = DEFAULT_BT_ADDRESS

@@ -72,12 +72,12 @@ def _messages(nxt: Any, c: lcp.Command) -> lcp.Reply:
             return _ok(c, Status.INVALID_QUEUE)
         if not running:
             return _ok(c, Status.NO_ACTIVE_PROGRAM)
-        return _ok(c, nxt.mailboxes.write(c.inbox, data))
+        return _ok(c, nxt.mailboxes.write(c.inbox, data) & 0xFF)  # NXT_STATUS as its byte
     assert isinstance(c, lcp.MessageRead)
     if not running:
         return lcp.MessageReadReply(Status.NO_ACTIVE_PROGRAM, c.local_inbox)
     status, data = nxt.mailboxes.read(c.remote_inbox, c.remove)
-    return lcp.MessageReadReply(status, c.local_inbox, data)
+    return lcp.MessageReadReply(status & 0xFF, c.local_inbox, data)
 
 
 def _bluetooth(nxt: Any, c: lcp.Command) -> lcp.Reply:

@@ -15,9 +15,8 @@ Firmware 1.29 facts (``c_cmd.h``, ``c_cmd.c``: ``cCmdMessageWrite``, ``cCmdMessa
   with no program running the firmware answers ERR_NO_PROG (the caller's check).
 
 One object per brick, so that the program's VM and the emulated brick's LCP side can hold the
-same queues; thread-safe. The same API as :mod:`nxtsim.link.mailboxes` (``write``, ``read``,
-``size``, ``clear``, ``dropped``), with the statuses as the firmware's signed NXT_STATUS (the
-same bytes: -18 is 0xEE).
+same queues; thread-safe. The statuses are the firmware's signed NXT_STATUS; LCP carries the same byte
+(-18 is 0xEE), :mod:`nxtsim.link.emulator_commands` sends ``status & 0xFF``.
 """
 
 from __future__ import annotations

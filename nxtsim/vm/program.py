@@ -102,7 +102,7 @@ def make_program_runner(brick, seed: int = 0, mailboxes=None) -> Callable[..., B
     on ``brick``. Its programs use the ``mailboxes`` the emulator passes at STARTPROGRAM (its
     ``nxt.mailboxes``), else the ones given here, else each program its own. Any object with
     ``write(box, data)``, ``read(box, remove)`` and ``clear()`` will do
-    (:class:`nxtsim.robot.mailboxes.Mailboxes`, :class:`nxtsim.link.mailboxes.Mailboxes`)."""
+    (:class:`nxtsim.robot.mailboxes.Mailboxes`)."""
     default = mailboxes
 
     def program_runner(name: str, rxe_bytes: bytes, brick_files: dict,
