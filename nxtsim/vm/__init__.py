@@ -1,9 +1,18 @@
 """The virtual NXT: LEGO firmware 1.29's bytecode VM, running ``nbc``-compiled ``.rxe`` files on
 the Brick API (issue 11).
 
->>> from nxtsim.vm import load_rxe, VM          # doctest: +SKIP
->>> vm = VM(load_rxe("wander1.rxe"), sim.brick, seed=0)
->>> vm.run(until_ms=60_000)
+A program runs on a Simulation's brick, in brick time (here nxtsim bench's counting loop, which
+ends by printing its total on the LCD)::
+
+    >>> import nxtsim
+    >>> from importlib.resources import files
+    >>> from nxtsim.vm import VM, load_rxe
+    >>> sim = nxtsim.Simulation(arena="A", seed=0)
+    >>> vm = VM(load_rxe(files("nxtsim.benchmarks") / "vm_loop.rxe"), sim.brick, seed=0)
+    >>> vm.run(until_ms=60_000)
+    'finished'
+    >>> sim.brick.current_tick() < 60_000
+    True
 """
 
 from __future__ import annotations
