@@ -117,9 +117,11 @@ def test_rotate_motor_stops_at_its_tacho_limit(tmp_path):
     r = run_program(NXC / "rotate.rxe", out=tmp_path, plots=False)
     assert r.summary["status"] == "finished"
     turned = r.vm.brick.motor_rotation_count(1)
-    assert 360 <= turned < 400  # braked once past the limit (the firmware ramps down instead)
+    assert 360 <= turned < 400  # the limit ends the move (run state idle), then RotateMotor brakes
     motors = [(m[1], m[3]) for m in _trace_rows(tmp_path) if m[1] == "motor"]
-    assert motors[:2] == [("motor", "fwd"), ("motor", "limit reached: off")]
+    assert motors[0] == ("motor", "fwd")
+    assert motors[1][1].startswith("limit reached at 36")  # TachoCount 360..369 at the end
+    assert motors[2] == ("motor", "off")  # NXC RotateMotor's own brake after the limit
 
 
 def _trace_rows(folder):

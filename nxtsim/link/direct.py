@@ -21,6 +21,8 @@ from nxtsim.link.telegram import (
     wire_field,
 )
 from nxtsim.robot.brick import US_DISTANCE_QUERY, US_DISTANCE_REGISTER, US_I2C_ADDRESS
+from nxtsim.robot.firmware import OutputMode, RunState, SensorMode, SensorType
+from nxtsim.robot.firmware import RegulationMode as Regulation
 
 __all__ = [
     "LS_MAX_BYTES",
@@ -73,48 +75,6 @@ class Opcode(IntEnum):
     LSWRITE = 0x0F
     LSREAD = 0x10
     GETCURRENTPROGRAMNAME = 0x11
-
-
-class OutputMode(IntEnum):
-    """SETOUTPUTSTATE mode bits (combine with ``|``); 0 lets the motor coast."""
-
-    COAST = 0x00
-    ON = 0x01  # motor on
-    BRAKE = 0x02  # brake between PWM pulses (short-circuited windings)
-    REGULATED = 0x04  # enable regulation (see ``Regulation``)
-
-
-class Regulation(IntEnum):
-    """SETOUTPUTSTATE regulation mode."""
-
-    IDLE = 0x00
-    SPEED = 0x01
-    SYNC = 0x02
-
-
-class RunState(IntEnum):
-    """SETOUTPUTSTATE run state."""
-
-    IDLE = 0x00
-    RAMP_UP = 0x10
-    RUNNING = 0x20
-    RAMP_DOWN = 0x40
-
-
-class SensorType(IntEnum):
-    """SETINPUTMODE sensor types used here."""
-
-    NO_SENSOR = 0x00
-    SWITCH = 0x01  # touch sensor
-    LOWSPEED = 0x0A  # I2C sensor, unpowered
-    LOWSPEED_9V = 0x0B  # I2C sensor powered at 9 V (the ultrasonic sensor)
-
-
-class SensorMode(IntEnum):
-    """SETINPUTMODE sensor modes used here."""
-
-    RAW = 0x00
-    BOOLEAN = 0x20
 
 
 _OUT_PORTS = (0, 1, 2)

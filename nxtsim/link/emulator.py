@@ -8,16 +8,16 @@ telegrams is :class:`nxtsim.link.server.EmulatorServer`; ``nxtsim serve`` is :fu
 
 Emulated devices (protocol facts as in :mod:`nxtsim.link.lcp`):
 
-- motors: SETOUTPUTSTATE drives the simulated wheels (mode ON with a non-zero power and a run state
-  other than IDLE runs the motor; BRAKE with power 0 brakes; anything else coasts). Regulation and
-  turn ratio are accepted and ignored, a tacho limit too (the motor runs until told otherwise).
-  GETOUTPUTSTATE reports the tacho count, the block tacho count and the rotation count;
-  RESETMOTORPOSITION ``relative=True`` zeroes the block tacho count, ``False`` the rotation count.
-- touch sensors (SETINPUTMODE type 0x01): GETINPUTVALUES raw 183 pressed / 1023 released, scaled 1/0
-  in boolean mode (0x20), otherwise scaled = raw.
-- the light sensor (type 0x05 LED on, 0x06 LED off): GETINPUTVALUES raw 0..1023 (more light,
-  fewer counts), scaled 0..100 % in PCTFULLSCALE mode (0x80). GETINPUTVALUES answers whatever the
-  device table (:mod:`nxtsim.sim.devices`) encodes for the port's type and mode.
+- motors: the brick's output module (:mod:`nxtsim.sim.devices.output_port`, the VM's too).
+  SETOUTPUTSTATE sets mode, power, regulation, turn ratio, run state and tacho limit as firmware
+  1.29 does (UPDATE_MODE, UPDATE_SPEED, UPDATE_TACHO_LIMIT; it resets no count); GETOUTPUTSTATE
+  reports the run state and the tacho, block tacho and rotation counts; RESETMOTORPOSITION
+  ``relative=True`` zeroes the block tacho count, ``False`` the rotation count. An output with no
+  motor is a warning in the server log, once.
+- sensors: GETINPUTVALUES answers whatever the device table (:mod:`nxtsim.sim.devices`) encodes
+  for the port's type and mode (touch raw 183 pressed / 1023 released; light and sound raw
+  0..1023, more signal fewer counts, scaled 0..100 % in PCTFULLSCALE). SETINPUTMODE of a type
+  the port's device does not answer is a warning in the server log, once.
 - the ultrasonic sensor (type 0x0B): :mod:`nxtsim.link.emulated_i2c`.
 - GETBATTERYLEVEL (mV), KEEPALIVE (the sleep limit in ms; it restarts the sleep timer: the brick
   switches itself off and drops the link after ``sleep_limit_ms`` of brick time without one),
@@ -46,6 +46,9 @@ from nxtsim.link.faults import FAULT_KINDS, Fault, parse_fault
 from nxtsim.link.lcp import Status
 from nxtsim.link.server import EmulatorServer
 from nxtsim.robot.brick import US_NO_ECHO
+from nxtsim.robot.firmware import UpdateFlag
+from nxtsim.robot.ports import sensor_name
+from nxtsim.sim.devices.output_port import output_ports
 
 __all__ = [
     "FAULT_KINDS",
@@ -112,9 +115,8 @@ class EmulatedNxt:
         self.program: tuple[str, Any] | None = None  # (name, the runner's handle)
         self.log = log or (lambda text: print(text, file=sys.stderr, flush=True))
         # per output port: the state SETOUTPUTSTATE last set, and the count offsets
-        self.outputs = {p: lcp.SetOutputState(p, 0, 0, 0, 0, 0, 0) for p in (0, 1, 2)}
-        self._rot_offset = {p: 0 for p in (0, 1, 2)}
-        self._block_offset = {p: 0 for p in (0, 1, 2)}
+        self.warnings: list[str] = []  # unmodelled or missing hardware a client asked for
+        self.ports = output_ports(self.brick, warn=self._warn)
         self._in = {p: (lcp.SensorType.NO_SENSOR, lcp.SensorMode.RAW) for p in range(4)}
         self._i2c = {p: I2cPort(lambda p=p: self._distance(p)) for p in range(4)}
         self._lswrites = 0
@@ -138,7 +140,7 @@ class EmulatedNxt:
                 if getattr(handle, "running", False) and hasattr(handle, "advance"):
                     handle.advance(delta)  # a running program moves the world with its VM
                 else:
-                    self.brick.wait(delta)
+                    self.ports.advance(delta)
                 self.sim_ms += delta
             if self.sim_ms - self.last_keepalive_ms > self.sleep_limit_ms:
                 self.asleep = True
@@ -189,19 +191,22 @@ class EmulatedNxt:
                 self._set_output(p, c)
             return lcp.StatusReply(ok, c.OPCODE)
         if isinstance(c, lcp.GetOutputState):
-            s = self.outputs[c.port]
-            raw = self._raw_count(c.port)
-            block = raw - self._block_offset[c.port]  # since the last movement command
+            p = self.ports.ports[c.port]
+            tacho, block, rotation = self.ports.counts(c.port)
             return lcp.GetOutputStateReply(
-                ok, c.port, s.power, s.mode, s.regulation, s.turn_ratio, s.run_state,
-                s.tacho_limit, block, block, raw - self._rot_offset[c.port],
+                ok, c.port, p.power, p.mode, p.reg_mode, p.turn_ratio, p.state,
+                p.tacho_limit, tacho, block, rotation,
             )  # fmt: skip
         if isinstance(c, lcp.ResetMotorPosition):
-            offsets = self._block_offset if c.relative else self._rot_offset
-            offsets[c.port] = self._raw_count(c.port)
+            flag = UpdateFlag.RESET_BLOCK_COUNT if c.relative else UpdateFlag.RESET_ROTATION_COUNT
+            self.ports.update(c.port, flag)
             return lcp.StatusReply(ok, c.OPCODE)
         if isinstance(c, lcp.SetInputMode):
             self._in[c.port] = (c.sensor_type, c.sensor_mode)
+            if c.sensor_type != lcp.SensorType.NO_SENSOR:
+                note = self.brick.input_device_note(c.port, c.sensor_type)
+                if note:
+                    self._warn(f"{sensor_name(c.port)}: {note}")
             return lcp.StatusReply(ok, c.OPCODE)
         if isinstance(c, lcp.GetInputValues):
             return self._input_values(c.port)
@@ -250,30 +255,30 @@ class EmulatedNxt:
         return lcp.StatusReply(Status.SUCCESS, c.OPCODE)
 
     # ------------------------------------------------------------------ motors
-    def _raw_count(self, port: int) -> int:
-        try:
-            return int(self.brick.motor_rotation_count(port))
-        except NxtsimError:
-            return 0  # nothing attached: the count stays 0
+    @property
+    def outputs(self) -> dict[int, lcp.SetOutputState]:
+        """Each output port's fields as a SETOUTPUTSTATE would set them now (run state: the
+        port's own)."""
+        return {
+            i: lcp.SetOutputState(i, p.power, p.mode, p.reg_mode, p.turn_ratio, p.state,
+                                  p.tacho_limit)  # fmt: skip
+            for i, p in enumerate(self.ports.ports)
+        }
+
+    def _warn(self, note: str) -> None:
+        """Unmodelled or missing hardware: recorded, and said once in the server log."""
+        if note not in self.warnings:
+            self.warnings.append(note)
+            self.log(f"warning: {note}")
 
     def _set_output(self, port: int, c: lcp.SetOutputState) -> None:
-        self.outputs[port] = lcp.SetOutputState(
-            port, c.power, c.mode, c.regulation, c.turn_ratio, c.run_state, c.tacho_limit
-        )
-        # a new movement command restarts the tacho / block count, as on the brick
-        self._block_offset[port] = self._raw_count(port)
-        on = c.mode & lcp.OutputMode.ON and c.run_state != lcp.RunState.IDLE
-        try:
-            if on and c.power > 0:
-                self.brick.on_fwd(port, c.power)
-            elif on and c.power < 0:
-                self.brick.on_rev(port, -c.power)
-            elif c.mode & lcp.OutputMode.BRAKE:
-                self.brick.off(port)
-            else:
-                self.brick.coast(port)
-        except NxtsimError:
-            pass  # nothing attached to this port: the brick drives an empty socket
+        """SETOUTPUTSTATE as the firmware's command module applies it: the fields, then the
+        flags UPDATE_MODE, UPDATE_SPEED and UPDATE_TACHO_LIMIT (no count is reset)."""
+        flags = UpdateFlag.UPDATE_MODE | UpdateFlag.UPDATE_SPEED | UpdateFlag.UPDATE_TACHO_LIMIT
+        self.ports.update(
+            port, flags, mode=c.mode, power=c.power, reg_mode=c.regulation,
+            turn_ratio=c.turn_ratio, run_state=c.run_state, tacho_limit=c.tacho_limit,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ sensors
     def _distance(self, port: int) -> int:
@@ -304,7 +309,7 @@ class EmulatedNxt:
 
     def _input_values(self, port: int) -> lcp.GetInputValuesReply:
         stype, smode = self._in[port]
-        v = self.sim.world.sensors.input_values(port, stype, smode)  # the device table's encoding
+        v = self.brick.input_values(port, stype, smode)  # the device table's encoding
         return lcp.GetInputValuesReply(
             Status.SUCCESS, port, True, False, stype, smode, v.raw, v.normalized, v.scaled, 0
         )

@@ -45,6 +45,8 @@ from nxtsim.link.stats import LinkStats
 from nxtsim.link.transport import link_name, open_transport, parse_brick_spec
 from nxtsim.robot.ports import OUT_B, OUT_C, S2, S3, S4, expand_output, output_name, sensor_name
 from nxtsim.sim.devices.light import LightSensor
+from nxtsim.sim.devices.touch import TouchSensor
+from nxtsim.sim.devices.ultrasonic import Ultrasonic
 
 __all__ = [
     "SerialBrick",
@@ -168,11 +170,11 @@ class SerialBrick:
         self._last_keepalive_ms = self._brick_ms()
         setup: list[lcp.Command] = [lcp.ResetMotorPosition(p, False) for p in self.motors]
         setup += [
-            lcp.SetInputMode(p, lcp.SensorType.SWITCH, lcp.SensorMode.BOOLEAN)
+            lcp.SetInputMode(p, TouchSensor.SENSOR_TYPE, TouchSensor.SENSOR_MODE)
             for p in self.touch_ports
         ]
         setup += [
-            lcp.SetInputMode(p, lcp.SensorType.LOWSPEED_9V, lcp.SensorMode.RAW)
+            lcp.SetInputMode(p, Ultrasonic.SENSOR_TYPE, Ultrasonic.SENSOR_MODE)
             for p in self.ultrasonic_ports
         ]
         setup += [

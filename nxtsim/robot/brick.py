@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
+from nxtsim.robot.firmware import US_DISTANCE_REGISTER, US_I2C_ADDRESS
+
 __all__ = [
     "Brick",
     "US_NO_ECHO",
@@ -21,8 +23,6 @@ __all__ = [
 
 #: what ``sensor_us`` returns when no echo comes back (cm)
 US_NO_ECHO = 255
-US_I2C_ADDRESS = 0x02  # the ultrasonic sensor's I2C address (8-bit form)
-US_DISTANCE_REGISTER = 0x42  # its register holding the first echo's distance (cm)
 #: the low-speed (I2C) bytes that ask the ultrasonic sensor for its distance: address, register
 US_DISTANCE_QUERY = bytes((US_I2C_ADDRESS, US_DISTANCE_REGISTER))
 

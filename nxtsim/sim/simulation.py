@@ -21,7 +21,15 @@ from nxtsim.arena.model import Arena, Pose
 from nxtsim.errors import PortError, RobotConfigError, RunError
 from nxtsim.robot.ports import OUTPUT_PORTS, SENSOR_PORTS, output_name, sensor_name
 from nxtsim.robot.spec import RobotSpec, check_field
-from nxtsim.sim.devices import MODE_BRAKE, MODE_COAST, MODE_ON, Motor, Sensor, wiring_text
+from nxtsim.sim.devices import (
+    MODE_BRAKE,
+    MODE_COAST,
+    MODE_ON,
+    InputValues,
+    Motor,
+    Sensor,
+    wiring_text,
+)
 from nxtsim.sim.fit import check_robot_fits
 from nxtsim.sim.world import World
 
@@ -203,6 +211,17 @@ class SimBrick:
     def battery_level(self) -> int:
         """Battery voltage in mV, in ~14 mV steps."""
         return self._world.battery.level_mv()
+
+    # --------------------------------------------------------------- the firmware's view
+    def input_values(self, port: int, sensor_type: int, sensor_mode: int) -> InputValues:
+        """The input module's fields (raw, normalized, scaled) of sensor port ``port`` (0..3)
+        set to ``sensor_type``/``sensor_mode``, as the device there makes them: what the VM's
+        GETIN and the emulator's GETINPUTVALUES read (an open input where nothing answers)."""
+        return self._world.sensors.input_values(port, sensor_type, sensor_mode)
+
+    def input_device_note(self, port: int, sensor_type: int) -> str | None:
+        """None when the device on ``port`` answers ``sensor_type``; else why it does not."""
+        return self._world.sensors.mismatch(port, sensor_type)
 
 
 class Simulation:

@@ -1,13 +1,14 @@
-"""The brick's I/O map on the Brick API: output ports (motors, encoders), input ports (touch), and
-the low-speed (I2C) channel that talks to the ultrasonic sensor.
+"""The brick's I/O map on the Brick API: output ports (motors, encoders), input ports (every
+modelled sensor), and the low-speed (I2C) channel that talks to the ultrasonic sensor.
 
-Field numbers and flag bits as in ``c_cmd.h`` and NBC's ``uNXTConstants.pas``. Motor commands go to
-the Brick (``on_fwd``/``on_rev``/``off``/``coast``); the three counters (tacho, block tacho,
-rotation) are kept here as offsets from the Brick's own rotation count. Regulation (speed, sync)
-is not modelled: the simulated motors run open loop (docs/physics.md). A tacho limit
-(``RotateMotor``) is counted from where the command was given; when the program next looks at the
-port past the limit, the motor brakes (or coasts) and its run state goes idle, as the firmware
-signals the end of a rotation (without its ramp-down).
+Field numbers and flag bits are the firmware's (:mod:`nxtsim.robot.firmware`). The output module
+is :mod:`nxtsim.sim.devices.output_port` (the emulator's too): TachoCount, BlockTachoCount and
+RotationCount reset only on their flags, TachoLimit ends RUNNING/RAMPUP/RAMPDOWN moves, speed
+regulation and synchronisation act every 100 ms. An input port reads its device through the
+Brick's ``input_values`` (the device table, :mod:`nxtsim.sim.devices`): raw, normalised and scaled
+as the firmware computes them for the type and mode the program set. A port set up for a sensor
+the robot does not have there, or an output driven with no motor, is a warning
+(:attr:`BrickIO.warnings`, summary.json), never a silent 0.
 """
 
 from __future__ import annotations
@@ -15,24 +16,47 @@ from __future__ import annotations
 import math
 
 from nxtsim.errors import PortError
+from nxtsim.robot.firmware import (
+    INVALID_RELOAD_MS,
+    INVALID_RELOAD_SOUND_MS,
+    MODE_MASK,
+    TOUCH_RAW_PRESSED,
+    TOUCH_RAW_RELEASED,
+    US_I2C_ADDRESS,
+    InputField,
+    OutputField,
+    SensorMode,
+    SensorType,
+    UpdateFlag,
+)
+from nxtsim.robot.ports import sensor_name
+from nxtsim.sim.devices.output_port import output_ports
 
 __all__ = ["BrickIO", "US_ADDRESS"]
 
-# output fields
-F_FLAGS, F_MODE, F_POWER, F_ACTUAL, F_TACHO, F_LIMIT, F_RUNSTATE, F_TURN, F_REGMODE = range(9)
-F_OVERLOAD, F_P, F_I, F_D, F_BLOCK, F_ROTATION = range(9, 15)
-UF_UPDATE_MODE, UF_UPDATE_SPEED, UF_UPDATE_LIMIT, UF_RESET_COUNT = 0x01, 0x02, 0x04, 0x08
-UF_RESET_BLOCK, UF_RESET_ROTATION = 0x20, 0x40
-MODE_MOTORON, MODE_BRAKE = 0x01, 0x02
-RUNSTATE_RUNNING = 0x20
+# output fields (the firmware's numbers, kept under the short names the VM's code uses)
+F_FLAGS, F_MODE, F_POWER, F_ACTUAL = (OutputField.UPDATE_FLAGS, OutputField.OUTPUT_MODE,
+                                      OutputField.POWER, OutputField.ACTUAL_SPEED)  # fmt: skip
+F_TACHO, F_LIMIT, F_RUNSTATE, F_TURN = (OutputField.TACHO_COUNT, OutputField.TACHO_LIMIT,
+                                        OutputField.RUN_STATE, OutputField.TURN_RATIO)  # fmt: skip
+F_REGMODE, F_OVERLOAD, F_P, F_I, F_D = (OutputField.REG_MODE, OutputField.OVERLOAD,
+                                        OutputField.REG_P_VALUE, OutputField.REG_I_VALUE,
+                                        OutputField.REG_D_VALUE)  # fmt: skip
+F_BLOCK, F_ROTATION = OutputField.BLOCK_TACHO_COUNT, OutputField.ROTATION_COUNT
+UF_UPDATE_MODE, UF_UPDATE_SPEED = UpdateFlag.UPDATE_MODE, UpdateFlag.UPDATE_SPEED
+UF_UPDATE_LIMIT, UF_RESET_COUNT = UpdateFlag.UPDATE_TACHO_LIMIT, UpdateFlag.RESET_COUNT
+UF_UPDATE_PID = UpdateFlag.UPDATE_PID_VALUES
+UF_RESET_BLOCK, UF_RESET_ROTATION = UpdateFlag.RESET_BLOCK_COUNT, UpdateFlag.RESET_ROTATION_COUNT
 # input fields and types
-I_TYPE, I_MODE, I_RAW, I_NORM, I_SCALED, I_INVALID = range(6)
-TYPE_SWITCH, TYPE_LOWSPEED, TYPE_LOWSPEED_9V = 0x01, 0x0A, 0x0B
-MODE_BOOLEAN, MODE_MASK = 0x20, 0xE0
-INVALID_RELOAD_MS = 20  # c_input.c INVALID_RELOAD_NORMAL: passes (1 ms each) after a type change
-TOUCH_RAW_PRESSED, TOUCH_RAW_RELEASED = 183, 1023  # A/D counts of a touch sensor (10-bit)
+I_TYPE, I_MODE, I_RAW = InputField.TYPE, InputField.INPUT_MODE, InputField.RAW_VALUE
+I_NORM, I_SCALED, I_INVALID = (InputField.NORMALIZED_VALUE, InputField.SCALED_VALUE,
+                               InputField.INVALID_DATA)  # fmt: skip
+TYPE_SWITCH, TYPE_LOWSPEED, TYPE_LOWSPEED_9V = (SensorType.SWITCH, SensorType.LOWSPEED,
+                                                SensorType.LOWSPEED_9V)  # fmt: skip
+MODE_BOOLEAN = SensorMode.BOOLEAN
+_SOUND_TYPES = (SensorType.SOUND_DB, SensorType.SOUND_DBA)
 # low speed
-US_ADDRESS = 0x02  # the LEGO ultrasonic sensor's I2C address
+US_ADDRESS = US_I2C_ADDRESS  # the LEGO ultrasonic sensor's I2C address
 I2C_BIT_RATE = 9600  # bit/s of the NXT's low-speed port (NXT Hardware Developer Kit)
 I2C_BITS_PER_BYTE = 9  # 8 data bits and the acknowledge
 I2C_SETUP_MS = 1  # one low-speed module pass to start the transaction
@@ -41,6 +65,7 @@ ERR_COMM_CHAN_INVALID, ERR_INVALID_SIZE = -33, -19
 LS_BUFFER_SIZE = 16  # bytes (SIZE_OF_LSBUF)
 US_REGISTERS = {0x00: b"V1.0", 0x08: b"LEGO", 0x10: b"Sonar", 0x14: b"10E-2m", 0x41: b"\x02"}
 US_MEASUREMENT = 0x42  # first of the eight measurement registers
+_KEEP = (TOUCH_RAW_PRESSED, TOUCH_RAW_RELEASED, MODE_MASK)  # re-exported for older callers
 
 
 class _LowSpeed:
@@ -61,23 +86,34 @@ class BrickIO:
         self.vm = vm
         self.brick = brick
         self.out = [[0] * 15 for _ in range(3)]
-        self.zero = [[0, 0, 0] for _ in range(3)]  # tacho, block, rotation offsets (deg)
         self.inp = [[0] * 6 for _ in range(4)]
         self.invalid_until = [0] * 4
         self.ls = [_LowSpeed() for _ in range(4)]
         self.motor_commands = 0
-        self.limit_from = [0, 0, 0]  # raw count where the current tacho limit started (deg)
-        for port in range(3):
-            raw = self._raw_count(port)
-            self.zero[port] = [raw, raw, raw]
+        #: what the program asked of hardware the robot does not have (summary.json ``warnings``)
+        self.warnings: list[str] = []
+        self.ports = output_ports(brick)
+        self.ports.on_event = lambda port, what: vm.log("motor", port, what, 0)
+        for port in range(3):  # a program starts with its counters at 0
+            self.ports.update(port, UF_RESET_COUNT | UF_RESET_BLOCK | UF_RESET_ROTATION)
+        for port, row in enumerate(self.out):
+            row[F_P], row[F_I], row[F_D] = self.ports.ports[port].pid
+
+    def warn(self, note: str) -> None:
+        """Record ``note`` once."""
+        if note not in self.warnings:
+            self.warnings.append(note)
+
+    def all_warnings(self) -> list[str]:
+        """This run's warnings: the input ports' and the output module's."""
+        return self.warnings + [w for w in self.ports.warnings if w not in self.warnings]
+
+    # ------------------------------------------------------------------ time
+    def advance(self, ms: int) -> None:
+        """Move the world ``ms`` ms on, the output module acting as it goes."""
+        self.ports.advance(ms)
 
     # ------------------------------------------------------------------ outputs
-    def _raw_count(self, port: int) -> int:
-        try:
-            return int(self.brick.motor_rotation_count(port))
-        except PortError:
-            return 0
-
     def set_output(self, port: int, fields: list[tuple[int, int]]) -> None:
         """SETOUT on one port: store the fields, then carry out the update flags."""
         row = self.out[port]
@@ -87,107 +123,93 @@ class BrickIO:
         if not flags:
             return
         self.vm.sync()
-        if flags & (UF_RESET_COUNT | UF_RESET_BLOCK | UF_RESET_ROTATION):
-            raw = self._raw_count(port)
-            z = self.zero[port]
-            if flags & UF_RESET_COUNT:
-                z[0] = raw
-            if flags & UF_RESET_BLOCK:
-                z[1] = raw
-            if flags & UF_RESET_ROTATION:
-                z[2] = raw
-        if flags & UF_UPDATE_LIMIT:
-            self.limit_from[port] = self._raw_count(port)
-        if flags & (UF_UPDATE_MODE | UF_UPDATE_SPEED):
-            self._command(port, row)
+        values = {
+            "mode": row[F_MODE], "power": row[F_POWER], "reg_mode": row[F_REGMODE],
+            "turn_ratio": row[F_TURN], "run_state": row[F_RUNSTATE], "tacho_limit": row[F_LIMIT],
+        }  # fmt: skip
+        if flags & UF_UPDATE_PID:
+            values["pid"] = [row[F_P], row[F_I], row[F_D]]
+        self.ports.update(port, flags, **values)
         row[F_FLAGS] = 0
+        if flags & (UF_UPDATE_MODE | UF_UPDATE_SPEED):
+            self.motor_commands += 1
+            self.vm.log("motor", port, self._describe(port), row[F_POWER])
 
-    def _command(self, port: int, row: list[int]) -> None:
-        mode, power, run = row[F_MODE], row[F_POWER], row[F_RUNSTATE]
-        power = max(-100, min(100, power))
-        if mode & MODE_MOTORON and run & RUNSTATE_RUNNING and power:
-            action = "fwd" if power > 0 else "rev"
-        elif mode & MODE_MOTORON and mode & MODE_BRAKE:
-            action, power = "off", 0
-        else:
-            action, power = "coast", 0
-        b = self.brick
-        try:
-            if action == "fwd":
-                b.on_fwd(port, power)
-            elif action == "rev":
-                b.on_rev(port, -power)
-            elif action == "off":
-                b.off(port)
-            else:
-                b.coast(port)
-        except PortError:
-            action += " (no motor)"
-        self.motor_commands += 1
-        self.vm.log("motor", port, action, power)
+    def _describe(self, port: int) -> str:
+        p = self.ports.ports[port]
+        how = p.applied[0] if p.applied else "coast"
+        return how if self.brick_has_motor(port) else how + " (no motor)"
 
-    def _check_limit(self, port: int) -> None:
-        """End a rotation whose tacho limit has been reached (run state idle, motor stopped)."""
-        row = self.out[port]
-        self.vm.sync()
-        if abs(self._raw_count(port) - self.limit_from[port]) < row[F_LIMIT]:
-            return
-        row[F_RUNSTATE], row[F_LIMIT] = 0, 0
-        brake = row[F_MODE] & MODE_BRAKE
+    def brick_has_motor(self, port: int) -> bool:
         try:
-            self.brick.off(port) if brake else self.brick.coast(port)
+            self.brick.motor_rotation_count(port)
         except PortError:
-            pass
-        self.vm.log("motor", port, "limit reached: " + ("off" if brake else "coast"), 0)
+            return False
+        return True
 
     def get_output(self, port: int, field: int) -> int:
-        """GETOUT: a stored field, or a counter read from the Brick now."""
+        """GETOUT: a counter or state of the output module now, or a stored field."""
         row = self.out[port]
-        if row[F_LIMIT] and row[F_RUNSTATE] & RUNSTATE_RUNNING:
-            self._check_limit(port)
-        if field in (F_TACHO, F_BLOCK, F_ROTATION):
+        if field in (F_TACHO, F_BLOCK, F_ROTATION, F_RUNSTATE, F_ACTUAL, F_OVERLOAD):
             self.vm.sync()
-            raw = self._raw_count(port)
+            p = self.ports.ports[port]
+            if field == F_RUNSTATE:
+                return p.state
+            if field == F_ACTUAL:
+                return p.actual
+            if field == F_OVERLOAD:
+                return p.overloaded
+            counts = self.ports.counts(port)
             k = 0 if field == F_TACHO else 1 if field == F_BLOCK else 2
-            value = raw - self.zero[port][k]
-            self.vm.log("encoder", port, ("tacho", "block", "rotation")[k], value)
-            return value
-        if field == F_ACTUAL:
-            row = self.out[port]
-            on = row[F_MODE] & MODE_MOTORON and row[F_RUNSTATE] & RUNSTATE_RUNNING
-            return row[F_POWER] if on else 0
-        return self.out[port][field]
+            self.vm.log("encoder", port, ("tacho", "block", "rotation")[k], counts[k])
+            return counts[k]
+        return row[field]
+
+    def shutdown(self) -> None:
+        """What the firmware does when a program ends: every output floats."""
+        for port in range(3):
+            if self.out[port][F_MODE] & 1:  # a motor left on (MOTORON)
+                self.ports.update(port, UF_UPDATE_MODE | UF_UPDATE_SPEED, mode=0, power=0,
+                                  run_state=0)  # fmt: skip
+                self.vm.log("motor", port, "coast (program ended)", 0)
 
     # ------------------------------------------------------------------ inputs
     def set_input(self, port: int, field: int, value: int) -> None:
-        """SETIN: a type change makes the data invalid for 20 ms; InvalidData until the next pass."""
+        """SETIN: a type change makes the data invalid for 20 ms (300 ms for the sound sensor);
+        InvalidData set by the program holds until the next pass."""
         row = self.inp[port]
         now = self.vm.tick
         if field == I_TYPE and value != row[I_TYPE]:
-            self.invalid_until[port] = now + INVALID_RELOAD_MS
+            reload = INVALID_RELOAD_SOUND_MS if value in _SOUND_TYPES else INVALID_RELOAD_MS
+            self.invalid_until[port] = now + reload
+            self._check_device(port, value)
         elif field == I_INVALID and value:
             self.invalid_until[port] = max(self.invalid_until[port], now + 1)
         row[field] = value
 
+    def _check_device(self, port: int, sensor_type: int) -> None:
+        """Warn when ``sensor_type`` on ``port`` is not what the robot has there."""
+        if sensor_type == SensorType.NO_SENSOR:
+            return
+        note = self.brick.input_device_note(port, sensor_type)
+        if note:
+            self.warn(f"{sensor_name(port)}: {note}")
+
     def get_input(self, port: int, field: int) -> int:
-        """GETIN: the touch sensor's raw, normalised or scaled value read now, or a stored field."""
+        """GETIN: the device's raw, normalised or scaled value read now, or a stored field."""
         row = self.inp[port]
         if field == I_INVALID:
             return 1 if self.vm.tick < self.invalid_until[port] else 0
         if field not in (I_RAW, I_NORM, I_SCALED):
             return row[field]
-        if row[I_TYPE] != TYPE_SWITCH:
+        stype, smode = row[I_TYPE], row[I_MODE]
+        if stype in (SensorType.NO_SENSOR, TYPE_LOWSPEED, TYPE_LOWSPEED_9V):
             return row[field]
         self.vm.sync()
-        try:
-            pressed = int(self.brick.sensor(port))
-        except PortError:
-            pressed = 0
-        self.vm.log("touch", port, "pressed", pressed)
-        raw = TOUCH_RAW_PRESSED if pressed else TOUCH_RAW_RELEASED
-        if field == I_RAW or field == I_NORM:
-            return raw
-        return pressed if row[I_MODE] & MODE_MASK == MODE_BOOLEAN else raw
+        v = self.brick.input_values(port, stype, smode)
+        value = v.raw if field == I_RAW else v.normalized if field == I_NORM else v.scaled
+        self.vm.log("sensor", port, ("raw", "normalized", "scaled")[field - I_RAW], value)
+        return value
 
     # ------------------------------------------------------------------ low speed
     def _ls_ready(self, port: int) -> int | None:

@@ -92,7 +92,7 @@ class VM:
         """Advance the world behind the Brick to the VM's time."""
         target = self.start_tick + self.tick
         if target > self._synced:
-            self.brick.wait(target - self._synced)
+            self.io.advance(target - self._synced)
             self._synced = target
 
     def log(self, kind: str, port: int, what: str, value) -> None:
@@ -203,14 +203,6 @@ class VM:
 
     def shutdown(self) -> None:
         """What the firmware does when a program ends: open files closed, motors coasting."""
-        from nxtsim.errors import PortError
-
         self.sync()
         self.sys.files.close_all()
-        for port in range(3):
-            if self.io.out[port][1] & 1:  # a motor left on (MOTORON)
-                try:
-                    self.brick.coast(port)
-                except PortError:
-                    pass
-                self.log("motor", port, "coast (program ended)", 0)
+        self.io.shutdown()

@@ -69,7 +69,7 @@ class _Trace:
         if self.w is None:
             return
         x, y, h = self.sim.robot_pose()
-        port_name = "" if port < 0 else (f"S{port + 1}" if kind in ("touch", "ultrasonic")
+        port_name = "" if port < 0 else (f"S{port + 1}" if kind in ("touch", "ultrasonic", "sensor")
                                           else "ABC"[port])  # fmt: skip
         try:
             self.w.writerow([tick, kind, port_name, what, value, f"{x:.2f}", f"{y:.2f}",
@@ -317,6 +317,6 @@ def _summary(session: ProgramSession, reason: str | None, error: str | None, wal
         "free_flash_bytes": files.free_bytes(),
         "tones": vm.sys.tones,
         "lcd_updates": vm.sys.lcd.updates,
-        "warnings": list(files.warnings) + list(vm.sys.warnings),
+        "warnings": list(files.warnings) + list(vm.sys.warnings) + vm.io.all_warnings(),
         "final_pose": {"x_cm": round(x, 2), "y_cm": round(y, 2), "heading_deg": round(h, 1)},
     }

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from nxtsim.robot.firmware import SensorType
 from nxtsim.robot.ports import sensor_name
 from nxtsim.robot.spec import RobotSpec
 from nxtsim.sim.devices.base import InputValues, Mark, RngFor, Sensor, open_port_values
@@ -68,12 +69,41 @@ class SensorTable:
         """The first sensor of ``kind`` (by port), or None."""
         return next((d for _, d in sorted(self.by_port.items()) if isinstance(d, kind)), None)
 
+    def mismatch(self, port: int, sensor_type: int) -> str | None:
+        """Why a port set to ``sensor_type`` reads nothing real (None when its device answers
+        that type): the words of the warning the emulator and the VM give."""
+        device = self.by_port.get(port)
+        if device is not None and sensor_type in device.SENSOR_TYPES:
+            return None
+        wanted = kind_of_type(sensor_type)
+        has = f"the {device.KIND} sensor" if device is not None else "nothing"
+        return (
+            f"set up as {wanted} ({type_name(sensor_type)}), but the robot has {has} there "
+            "(not modelled: the port reads as an open input)"
+        )
+
     def input_values(self, port: int, sensor_type: int, sensor_mode: int) -> InputValues:
         """GETINPUTVALUES of ``port`` set to ``sensor_type``/``sensor_mode`` (any port 0..3)."""
         device = self.by_port.get(port)
         if device is None:
             return open_port_values(sensor_type, sensor_mode)
         return device.input_values(sensor_type, sensor_mode)
+
+
+def type_name(sensor_type: int) -> str:
+    """The firmware's name of a sensor type (``LIGHT_ACTIVE``), or its number."""
+    try:
+        return SensorType(sensor_type).name
+    except ValueError:
+        return f"type {sensor_type:#04x}"
+
+
+def kind_of_type(sensor_type: int) -> str:
+    """The kind of device a sensor type asks for ("a light sensor"), from the device table."""
+    for kind in SENSOR_KINDS:
+        if sensor_type in kind.SENSOR_TYPES:
+            return f"a {kind.KIND} sensor"
+    return "a sensor nxtsim does not model"
 
 
 def wiring_text(spec: RobotSpec) -> str:

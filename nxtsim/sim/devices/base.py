@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
+from nxtsim.robot.firmware import AD_MAX, AnalogSpan, SensorMode, normalize, scale
 from nxtsim.robot.spec import RobotSpec
 
 if TYPE_CHECKING:  # the world imports the device table, not the other way round
@@ -31,6 +32,8 @@ __all__ = [
     "Mark",
     "RngFor",
     "open_port_values",
+    "firmware_values",
+    "raw_of_percent",
     "SENSOR_MODE_RAW",
     "SENSOR_MODE_BOOLEAN",
     "MAX_RAW",
@@ -39,9 +42,9 @@ __all__ = [
 #: an independent random stream per purpose ("light-sensor", ...), see ``child_rng``
 RngFor = Callable[[str], np.random.Generator]
 
-SENSOR_MODE_RAW = 0x00  # LCP sensor mode RAWMODE: scaled = raw
-SENSOR_MODE_BOOLEAN = 0x20  # LCP sensor mode BOOLEANMODE: scaled = 1 or 0
-MAX_RAW = 1023  # the brick's 10-bit analog input: raw counts 0..1023
+SENSOR_MODE_RAW = SensorMode.RAW  # scaled = the normalized value
+SENSOR_MODE_BOOLEAN = SensorMode.BOOLEAN  # scaled = 1 or 0
+MAX_RAW = AD_MAX  # the brick's 10-bit analog input: raw counts 0..1023
 
 
 @dataclass(frozen=True)
@@ -70,6 +73,8 @@ class Sensor:
     READ_WITH: ClassVar[str] = "sensor"  # the Brick method that reads it
     SENSOR_TYPE: ClassVar[int] = 0x00  # the LCP sensor type SerialBrick sets (SETINPUTMODE)
     SENSOR_MODE: ClassVar[int] = SENSOR_MODE_RAW  # and the mode
+    #: every sensor type a program may set this device's port to and read it (SETIN, SETINPUTMODE)
+    SENSOR_TYPES: ClassVar[tuple[int, ...]] = ()
 
     def __init__(self, port: int, world: World):
         self.port = port
@@ -99,8 +104,26 @@ class Sensor:
         return open_port_values(sensor_type, sensor_mode)
 
 
+def firmware_values(sensor_type: int, sensor_mode: int, raw: int) -> InputValues:
+    """The input module's fields for ``raw`` ADC counts on a port set to ``sensor_type`` and
+    ``sensor_mode``, as firmware 1.29 computes them (:func:`nxtsim.robot.firmware.normalize`,
+    :func:`~nxtsim.robot.firmware.scale`); a mode that counts edges or converts to degrees is not
+    modelled and reports the normalized value."""
+    normalized = normalize(sensor_type, raw)
+    scaled = scale(sensor_mode, normalized)
+    return InputValues(sensor_type, sensor_mode, raw, normalized,
+                       normalized if scaled is None else scaled)  # fmt: skip
+
+
+def raw_of_percent(percent: float, span: AnalogSpan) -> int:
+    """The raw ADC count (0..1023) at which the firmware reads ``percent`` of full scale on an
+    inverted analog sensor of ``span`` (light, sound): more signal, fewer counts."""
+    inverted = MAX_RAW - percent * MAX_RAW / 100.0  # what the firmware inverts back
+    raw = span.zero + inverted * span.pct_dyn / 100.0
+    return max(0, min(MAX_RAW, int(round(raw))))
+
+
 def open_port_values(sensor_type: int, sensor_mode: int) -> InputValues:
-    """GETINPUTVALUES of a port with nothing on it that loads it: full scale, false in BOOLEAN."""
-    raw = MAX_RAW
-    scaled = 0 if sensor_mode == SENSOR_MODE_BOOLEAN else raw
-    return InputValues(sensor_type, sensor_mode, raw, raw, scaled)
+    """GETINPUTVALUES of a port with nothing on it that loads it: raw full scale (1023), then
+    what the firmware makes of that for the type and mode (a light port reads 0 %)."""
+    return firmware_values(sensor_type, sensor_mode, MAX_RAW)

@@ -25,8 +25,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from nxtsim.robot.firmware import LIGHT_SPAN, SensorMode, SensorType, normalize
 from nxtsim.robot.spec import RobotSpec
-from nxtsim.sim.devices.base import MAX_RAW, InputValues, Mark, RngFor, Sensor
+from nxtsim.sim.devices.base import MAX_RAW, InputValues, Mark, RngFor, Sensor, firmware_values
+from nxtsim.sim.devices.base import raw_of_percent as raw_for_span
 
 if TYPE_CHECKING:
     from nxtsim.sim.world import World
@@ -41,26 +43,23 @@ __all__ = [
     "raw_of_percent",
 ]
 
-SENSOR_TYPE_LIGHT_ACTIVE = 0x05  # LCP sensor type: light sensor with its LED on
-SENSOR_TYPE_LIGHT_INACTIVE = 0x06  # LCP sensor type: LED off (ambient light)
-SENSOR_MODE_PCTFULLSCALE = 0x80  # LCP sensor mode: scaled = 0..100 %
+SENSOR_TYPE_LIGHT_ACTIVE = SensorType.LIGHT_ACTIVE  # LCP sensor type: its LED on
+SENSOR_TYPE_LIGHT_INACTIVE = SensorType.LIGHT_INACTIVE  # LED off (ambient light)
+SENSOR_MODE_PCTFULLSCALE = SensorMode.PCTFULLSCALE  # scaled = 0..100 %
 #: the firmware's light sensor span: zero at 800 mV, 5000 mV / 1023 counts taken as 4 (integers)
-LIGHT_ZERO_RAW = 200  # raw counts
-LIGHT_PCT_DYN = 68  # (900 - 200) counts as a percent of 1023, in the firmware's integers
+LIGHT_ZERO_RAW = LIGHT_SPAN.zero  # raw counts (200)
+LIGHT_PCT_DYN = LIGHT_SPAN.pct_dyn  # (900 - 200) counts as a percent of 1023 (68)
 SPOT_RING_POINTS = 6  # points on the spot's rim averaged with its centre
 
 
 def raw_of_percent(percent: float) -> int:
     """The raw ADC count (0..1023) at which the firmware reads ``percent``: more light, fewer."""
-    inverted = MAX_RAW - percent * MAX_RAW / 100.0  # what the firmware inverts back
-    raw = LIGHT_ZERO_RAW + inverted * LIGHT_PCT_DYN / 100.0
-    return max(0, min(MAX_RAW, int(round(raw))))
+    return raw_for_span(percent, LIGHT_SPAN)
 
 
 def normalized_of_raw(raw: int) -> int:
     """The firmware's normalized value (0..1023, more light, higher) of a raw count."""
-    span = max(0, raw - LIGHT_ZERO_RAW) * 100 // LIGHT_PCT_DYN
-    return MAX_RAW - min(MAX_RAW, span)
+    return normalize(SensorType.LIGHT_ACTIVE, raw)
 
 
 def percent_of_raw(raw: int) -> int:
@@ -74,6 +73,7 @@ class LightSensor(Sensor):
     KIND = "light"
     SENSOR_TYPE = SENSOR_TYPE_LIGHT_ACTIVE  # SerialBrick's setup: LED on, as NXC SetSensorLight
     SENSOR_MODE = SENSOR_MODE_PCTFULLSCALE
+    SENSOR_TYPES = (SensorType.LIGHT_ACTIVE, SensorType.LIGHT_INACTIVE)
 
     def __init__(self, port: int, world: World, rng: np.random.Generator):
         super().__init__(port, world)
@@ -125,10 +125,7 @@ class LightSensor(Sensor):
         return percent_of_raw(raw_of_percent(self.percent(self.active)))
 
     def input_values(self, sensor_type: int, sensor_mode: int) -> InputValues:
-        if sensor_type not in (SENSOR_TYPE_LIGHT_ACTIVE, SENSOR_TYPE_LIGHT_INACTIVE):
+        if sensor_type not in self.SENSOR_TYPES:
             return super().input_values(sensor_type, sensor_mode)
         raw = raw_of_percent(self.percent(sensor_type == SENSOR_TYPE_LIGHT_ACTIVE))
-        normalized = normalized_of_raw(raw)
-        # percent mode: 0..100; any other mode is taken as RAWMODE, which reports the normalized
-        scaled = percent_of_raw(raw) if sensor_mode == SENSOR_MODE_PCTFULLSCALE else normalized
-        return InputValues(sensor_type, sensor_mode, raw, normalized, scaled)
+        return firmware_values(sensor_type, sensor_mode, raw)

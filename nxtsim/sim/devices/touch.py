@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from nxtsim.robot.firmware import TOUCH_RAW_PRESSED, TOUCH_RAW_RELEASED, SensorType
 from nxtsim.robot.spec import RobotSpec
-from nxtsim.sim.devices.base import MAX_RAW, SENSOR_MODE_BOOLEAN, InputValues, Sensor
+from nxtsim.sim.devices.base import SENSOR_MODE_BOOLEAN, InputValues, Sensor, firmware_values
 
 if TYPE_CHECKING:
     from nxtsim.sim.world import World
@@ -23,9 +24,7 @@ __all__ = [
     "TOUCH_RAW_RELEASED",
 ]
 
-SENSOR_TYPE_SWITCH = 0x01  # LCP sensor type of the touch sensor
-TOUCH_RAW_PRESSED = 183  # raw ADC counts of a pressed touch sensor
-TOUCH_RAW_RELEASED = MAX_RAW  # raw ADC counts of a released one (open circuit)
+SENSOR_TYPE_SWITCH = SensorType.SWITCH  # LCP sensor type of the touch sensor
 
 
 class TouchSensor(Sensor):
@@ -34,6 +33,7 @@ class TouchSensor(Sensor):
     KIND = "touch"
     SENSOR_TYPE = SENSOR_TYPE_SWITCH
     SENSOR_MODE = SENSOR_MODE_BOOLEAN
+    SENSOR_TYPES = (SensorType.SWITCH,)
 
     @classmethod
     def ports(cls, spec: RobotSpec) -> tuple[int, ...]:
@@ -48,7 +48,6 @@ class TouchSensor(Sensor):
         return self.world.bumpers()[self.side]
 
     def input_values(self, sensor_type: int, sensor_mode: int) -> InputValues:
-        pressed = sensor_type == SENSOR_TYPE_SWITCH and bool(self.read())
+        pressed = sensor_type in self.SENSOR_TYPES and bool(self.read())
         raw = TOUCH_RAW_PRESSED if pressed else TOUCH_RAW_RELEASED
-        scaled = int(pressed) if sensor_mode == SENSOR_MODE_BOOLEAN else raw
-        return InputValues(sensor_type, sensor_mode, raw, raw, scaled)
+        return firmware_values(sensor_type, sensor_mode, raw)

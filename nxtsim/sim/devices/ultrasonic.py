@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from nxtsim.robot.brick import US_DISTANCE_QUERY, US_DISTANCE_REGISTER, US_I2C_ADDRESS, US_NO_ECHO
+from nxtsim.robot.firmware import SensorType
 from nxtsim.robot.spec import RobotSpec
 from nxtsim.sim.devices.base import Mark, RngFor, Sensor
 
@@ -28,7 +29,7 @@ __all__ = [
     "SENSOR_TYPE_LOWSPEED_9V",
 ]
 
-SENSOR_TYPE_LOWSPEED_9V = 0x0B  # LCP sensor type: an I2C sensor powered at 9 V
+SENSOR_TYPE_LOWSPEED_9V = SensorType.LOWSPEED_9V  # LCP sensor type: an I2C sensor at 9 V
 RAY_MARGIN_CM = 60.0  # rays reach this far past the range, so an echo just beyond reads 255
 
 
@@ -44,6 +45,7 @@ class Ultrasonic(Sensor):
     KIND = "ultrasonic"
     READ_WITH = "sensor_us"
     SENSOR_TYPE = SENSOR_TYPE_LOWSPEED_9V
+    SENSOR_TYPES = (SensorType.LOWSPEED_9V, SensorType.LOWSPEED)
     NO_ECHO = US_NO_ECHO  # cm
 
     def __init__(self, port: int, world: World, rng: np.random.Generator):
