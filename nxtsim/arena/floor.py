@@ -48,6 +48,10 @@ __all__ = [
 ]
 
 FLOOR_REFLECTANCE = 0.6  # a light-coloured table top (0..1)
+#: a classroom's background sound level, dB SPL (quiet room 35-45, busy classroom 55-65;
+#: docs/physics.md, "Sound sensor"); an arena file's ambient_sound_db sets its own
+AMBIENT_SOUND_DB = 45.0
+AMBIENT_SOUND_RANGE_DB = (20.0, 100.0)
 TAPE_REFLECTANCE = 0.05  # black vinyl electrical tape (0..1)
 TAPE_WIDTH_CM = 2.0  # the usual line-following tape (19 mm electrical tape)
 LINE_NEAR_CM = 5.0  # a run's summary counts the steps the axle is this close to a marking

@@ -5,6 +5,7 @@ An arena file (``arenas/A.toml``)::
     name = "A"
     description = "70 x 70 cm square enclosure (paper 5.2.3, scenario A)"
     floor_reflectance = 0.6           # the bare floor, 0..1 (optional: a light table)
+    ambient_sound_db = 45.0           # the room's sound level, dB SPL (optional: the sound sensor)
 
     [enclosure]
     rectangle = [70.0, 70.0]         # width, height (cm), lower-left corner at (0, 0)
@@ -53,6 +54,7 @@ from pathlib import Path
 from typing import Any
 
 from nxtsim.arena.floor import (
+    AMBIENT_SOUND_DB,
     FLOOR_REFLECTANCE,
     FloorMarking,
     distance_to_markings,
@@ -116,6 +118,7 @@ class Arena:
     source: str | None = None
     floor: list[FloorMarking] = field(default_factory=list)  # tape and painted areas, in order
     floor_reflectance: float = FLOOR_REFLECTANCE  # the bare floor, 0..1
+    ambient_sound_db: float = AMBIENT_SOUND_DB  # the room's sound level (dB SPL): the sound sensor
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -201,6 +204,8 @@ class Arena:
             d["obstacles"] = [o.to_toml() for o in self.obstacles]
         if self.floor_reflectance != FLOOR_REFLECTANCE:
             d["floor_reflectance"] = self.floor_reflectance
+        if self.ambient_sound_db != AMBIENT_SOUND_DB:
+            d["ambient_sound_db"] = self.ambient_sound_db
         if self.floor:
             d["floor"] = [m.to_toml() for m in self.floor]
         d["start"] = {"x": self.start.x, "y": self.start.y, "heading": self.start.heading}

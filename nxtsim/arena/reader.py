@@ -13,7 +13,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from nxtsim.arena.floor import FLOOR_REFLECTANCE, FloorMarking
+from nxtsim.arena.floor import AMBIENT_SOUND_DB, FLOOR_REFLECTANCE, FloorMarking
 from nxtsim.arena.geometry import Point, Pose
 from nxtsim.arena.obstacles import OBSTACLE_KINDS, Obstacle, Wall
 from nxtsim.errors import ArenaError, RobotConfigError
@@ -31,6 +31,7 @@ TOP_KEYS = {
     "robot",
     "floor",
     "floor_reflectance",
+    "ambient_sound_db",
 }
 
 
@@ -147,6 +148,9 @@ def read_fields(r: FieldReader) -> dict[str, Any]:
         "floor": [FloorMarking.from_toml(m, f, r) for m, f in r.array("floor")],
         "floor_reflectance": r.number(
             d.get("floor_reflectance", FLOOR_REFLECTANCE), "floor_reflectance"
+        ),
+        "ambient_sound_db": r.number(
+            d.get("ambient_sound_db", AMBIENT_SOUND_DB), "ambient_sound_db"
         ),
         "start": _start(r, enclosure),
         "robot": _robot(r),

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
+from nxtsim.arena.floor import AMBIENT_SOUND_RANGE_DB
 from nxtsim.arena.geometry import (
     Point,
     Pose,
@@ -128,6 +129,13 @@ def validate_geometry(arena: Arena, fail: Fail) -> None:
             raise fail(f"walls[{i}]", "the wall passes outside the enclosure between its ends")
     if not 0.0 <= arena.floor_reflectance <= 1.0:
         raise fail("floor_reflectance", f"must be in 0..1, got {arena.floor_reflectance!r}")
+    low, high = AMBIENT_SOUND_RANGE_DB
+    if not low <= arena.ambient_sound_db <= high:
+        raise fail(
+            "ambient_sound_db",
+            f"must be {low:g} to {high:g} dB SPL (a quiet room is ~40), got "
+            f"{arena.ambient_sound_db!r}",
+        )
     for i, m in enumerate(arena.floor):
         m.check(f"floor[{i}]", fail)
         _check_marking_inside(m, f"floor[{i}]", enc, fail)

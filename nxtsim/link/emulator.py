@@ -260,8 +260,9 @@ class EmulatedNxt:
         """Each output port's fields as a SETOUTPUTSTATE would set them now (run state: the
         port's own)."""
         return {
-            i: lcp.SetOutputState(i, p.power, p.mode, p.reg_mode, p.turn_ratio, p.state,
-                                  p.tacho_limit)  # fmt: skip
+            i: lcp.SetOutputState(
+                i, p.power, p.mode, p.reg_mode, p.turn_ratio, p.state, p.tacho_limit
+            )  # fmt: skip
             for i, p in enumerate(self.ports.ports)
         }
 

@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 
 from nxtsim.errors import RobotConfigError
 from nxtsim.files import path_exists, read_toml_file, short_path
+from nxtsim.robot.placement import SensorPlacement, parse_sensor_tables
 from nxtsim.robot.ports import OUT_A, OUT_B, OUT_C, S2, S3, S4, SENSOR_PORTS
 
 __all__ = [
@@ -194,6 +195,8 @@ class RobotSpec:
     right_bumper: int = S2
     ultrasonic: int = S4
     sensors_extra: tuple = field(default=())  # reserved: other sensors are not modelled
+    #: the robot file's ``[[sensors]]`` (nxtsim.robot.placement); () = the flat wiring above
+    sensors: tuple[SensorPlacement, ...] = field(default=())
 
     @classmethod
     def from_dict(cls, d: dict[str, Any], source: str = "robot") -> RobotSpec:
@@ -202,6 +205,16 @@ class RobotSpec:
             raise RobotConfigError(f"{source}: expected a table of robot parameters, got {d!r}")
         known = {f.name: f for f in fields(cls)}
         values: dict[str, Any] = {}
+        if "sensors" in d:
+            d = dict(d)
+            values["sensors"] = parse_sensor_tables(d.pop("sensors"), source)
+            flat = [k for k in (*SENSOR_PORT_FIELDS, "light_sensor_port") if k in d]
+            if flat:
+                raise RobotConfigError(
+                    f"{source}: [[sensors]] lists every sensor of the robot, so "
+                    f"{', '.join(repr(k) for k in flat)} cannot be set beside it: give that "
+                    "sensor its own [[sensors]] table"
+                )
         for key, value in d.items():
             if key not in known:
                 close = [k for k in known if k.split("_")[0] == key.split("_")[0]]
@@ -276,8 +289,28 @@ class RobotSpec:
 
     @property
     def light_sensor(self) -> int | None:
-        """The light sensor's port (``S1`` = 0 .. ``S4`` = 3), or None when there is none."""
-        return self.light_sensor_port - 1 if self.light_sensor_port else None
+        """The (first) light sensor's port (``S1`` = 0 .. ``S4`` = 3), or None when there is none."""
+        ports = [p.port for p in self.placements if p.kind == "light"]
+        return ports[0] if ports else None
+
+    @property
+    def placements(self) -> tuple[SensorPlacement, ...]:
+        """Every sensor of the robot with its port and position: the ``[[sensors]]`` tables, or
+        the flat wiring (touch sensors on the bumper's two halves, the ultrasonic sensor, the
+        light sensor if ``light_sensor_port`` is set)."""
+        if self.sensors:
+            return self.sensors
+        found = [
+            SensorPlacement(self.left_bumper, "touch", self.bumper_x_cm, 0.0, (("side", "left"),)),
+            SensorPlacement(
+                self.right_bumper, "touch", self.bumper_x_cm, 0.0, (("side", "right"),)
+            ),  # fmt: skip
+            SensorPlacement(self.ultrasonic, "ultrasonic", self.sonar_x_cm, self.sonar_y_cm),
+        ]
+        if self.light_sensor_port:
+            found.append(SensorPlacement(self.light_sensor_port - 1, "light", self.light_x_cm,
+                                         self.light_y_cm, (("active", self.light_active),)))  # fmt: skip
+        return tuple(found)
 
     @property
     def wheel_circumference_cm(self) -> float:

@@ -20,7 +20,7 @@ import numpy as np
 from nxtsim.arena.model import Arena, Pose
 from nxtsim.errors import PortError, RobotConfigError, RunError
 from nxtsim.robot.ports import OUTPUT_PORTS, SENSOR_PORTS, output_name, sensor_name
-from nxtsim.robot.spec import RobotSpec, check_field
+from nxtsim.robot.spec import SENSOR_PORT_FIELDS, RobotSpec, check_field
 from nxtsim.sim.devices import (
     MODE_BRAKE,
     MODE_COAST,
@@ -219,6 +219,10 @@ class SimBrick:
         GETIN and the emulator's GETINPUTVALUES read (an open input where nothing answers)."""
         return self._world.sensors.input_values(port, sensor_type, sensor_mode)
 
+    def play_tone(self, frequency_hz: int, duration_ms: int) -> None:
+        """The brick's speaker plays a tone (NXC ``PlayTone``): a sound sensor hears it."""
+        self._world.sound.play_tone(self._world.time_ms, frequency_hz, duration_ms)
+
     def input_device_note(self, port: int, sensor_type: int) -> str | None:
         """None when the device on ``port`` answers ``sensor_type``; else why it does not."""
         return self._world.sensors.mismatch(port, sensor_type)
@@ -251,7 +255,11 @@ class Simulation:
         if isinstance(robot, RobotSpec):
             spec = robot
         elif isinstance(robot, dict):
-            spec = RobotSpec.from_dict({**self.arena.robot, **robot})
+            base = dict(self.arena.robot)
+            if "sensors" in robot:  # the robot's own sensor list replaces the arena's wiring
+                for key in (*SENSOR_PORT_FIELDS, "light_sensor_port"):
+                    base.pop(key, None)
+            spec = RobotSpec.from_dict({**base, **robot})
         elif robot is not None:
             spec = RobotSpec.load(robot)
         else:
@@ -292,6 +300,17 @@ class Simulation:
     def robot_pose(self) -> tuple[float, float, float]:
         """(x_cm, y_cm, heading_deg) of the axle centre — simulator only."""
         return self.world.pose()
+
+    def schedule_sound(self, at_s: float, kind: str) -> None:
+        """A scripted sound event (``"clap"``, ``"shout"``, ...: :data:`~nxtsim.sim.devices.sound.SOUND_EVENTS`)
+        ``at_s`` seconds of brick time after the start; a sound sensor hears it."""
+        from nxtsim.sim.devices.sound import SOUND_EVENTS
+
+        if kind not in SOUND_EVENTS:
+            raise RunError(
+                f"sound event {kind!r} is not known: use one of {', '.join(SOUND_EVENTS)}"
+            )
+        self.world.sound.schedule(at_s, kind)
 
     def set_battery(self, volts: float) -> None:
         """Fit batteries of ``volts`` open-circuit voltage (9.4 fresh, ~7 low)."""

@@ -21,7 +21,7 @@ import pymunk
 
 from nxtsim.arena.model import Arena, Pose
 from nxtsim.robot.spec import RobotSpec
-from nxtsim.sim.devices import Battery, Motor, SensorTable, Ultrasonic
+from nxtsim.sim.devices import Battery, Motor, SensorTable, SoundField, Ultrasonic
 from nxtsim.sim.devices.base import RngFor
 from nxtsim.sim.sensing import ROBOT_GROUP, make_sensing
 from nxtsim.sim.stepper import make_stepper, physics_path
@@ -67,6 +67,8 @@ class World:
         self.left_motor = Motor(spec, spec.motor_gain_left)
         self.right_motor = Motor(spec, spec.motor_gain_right, spec.motor_deadband_extra_right_v)
         self.battery = Battery(spec)
+        #: what a sound sensor hears: the arena's ambient level, tones, scripted events
+        self.sound = SoundField(arena.ambient_sound_db)
         self.sensors = SensorTable(spec, self, rng_for)
         #: the ultrasonic sensor (the viewer shows its last reading), None without one
         self.sonar = self.sensors.first(Ultrasonic)

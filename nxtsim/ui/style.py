@@ -53,6 +53,7 @@ COLORS: dict[str, tuple[int, int, int]] = {
     "sonar": (46, 160, 92),
     "sonar_far": (140, 180, 150),
     "light": (196, 36, 40),  # the light sensor's housing (its red LED)
+    "sound": (150, 110, 40),  # the sound sensor's microphone housing
     "tape": (24, 24, 28),  # a floor marking of reflectance 0; 1 is white
     "trail": (222, 128, 36),
     "text": (232, 232, 236),

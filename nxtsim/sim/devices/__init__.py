@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from nxtsim.errors import RobotConfigError
 from nxtsim.robot.firmware import SensorType
 from nxtsim.robot.ports import sensor_name
 from nxtsim.robot.spec import RobotSpec
@@ -22,6 +23,7 @@ from nxtsim.sim.devices.base import InputValues, Mark, RngFor, Sensor, open_port
 from nxtsim.sim.devices.battery import Battery
 from nxtsim.sim.devices.light import LightSensor
 from nxtsim.sim.devices.motor import MODE_BRAKE, MODE_COAST, MODE_ON, Motor
+from nxtsim.sim.devices.sound import SoundField, SoundSensor
 from nxtsim.sim.devices.touch import TouchSensor
 from nxtsim.sim.devices.ultrasonic import US_NO_ECHO, Ultrasonic
 
@@ -39,6 +41,8 @@ __all__ = [
     "TouchSensor",
     "Ultrasonic",
     "LightSensor",
+    "SoundSensor",
+    "SoundField",
     "US_NO_ECHO",
     "MODE_ON",
     "MODE_BRAKE",
@@ -48,7 +52,7 @@ __all__ = [
 ]
 
 #: every kind of sensor the simulator knows, in the order they are attached and drawn
-SENSOR_KINDS: tuple[type[Sensor], ...] = (TouchSensor, Ultrasonic, LightSensor)
+SENSOR_KINDS: tuple[type[Sensor], ...] = (TouchSensor, Ultrasonic, LightSensor, SoundSensor)
 
 
 class SensorTable:
@@ -57,6 +61,7 @@ class SensorTable:
     def __init__(self, spec: RobotSpec, world: World, rng_for: RngFor):
         self.spec = spec
         self.by_port: dict[int, Sensor] = {}
+        check_placements(spec)
         for kind in SENSOR_KINDS:
             for device in kind.attach(spec, world, rng_for):
                 self.by_port[device.port] = device
@@ -90,6 +95,25 @@ class SensorTable:
         return device.input_values(sensor_type, sensor_mode)
 
 
+def kind_named(name: str) -> type[Sensor] | None:
+    """The device class of kind ``name`` ("light"), or None."""
+    return next((k for k in SENSOR_KINDS if k.KIND == name), None)
+
+
+def check_placements(spec: RobotSpec) -> None:
+    """RobotConfigError naming the ``[[sensors]]`` table whose kind is not in the device table
+    or whose kind-specific fields its device does not take."""
+    for placement in spec.placements:
+        kind = kind_named(placement.kind)
+        if kind is None:
+            kinds = ", ".join(k.KIND for k in SENSOR_KINDS)
+            raise RobotConfigError(
+                f"{placement.source}: kind {placement.kind!r} is not a modelled sensor: use one of "
+                f"{kinds}"
+            )
+        kind.check(placement)
+
+
 def type_name(sensor_type: int) -> str:
     """The firmware's name of a sensor type (``LIGHT_ACTIVE``), or its number."""
     try:
@@ -108,9 +132,7 @@ def kind_of_type(sensor_type: int) -> str:
 
 def wiring_text(spec: RobotSpec) -> str:
     """The robot's sensors in words: ``touch on S3, touch on S2, ultrasonic on S4``."""
-    parts = [
-        f"{kind.KIND} on {sensor_name(port)}" for kind in SENSOR_KINDS for port in kind.ports(spec)
-    ]
+    parts = [f"{p.kind} on {sensor_name(p.port)}" for p in spec.placements]
     return ", ".join(parts) or "no sensors"
 
 

@@ -20,7 +20,9 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
+from nxtsim.errors import RobotConfigError
 from nxtsim.robot.firmware import AD_MAX, AnalogSpan, SensorMode, normalize, scale
+from nxtsim.robot.placement import SensorPlacement
 from nxtsim.robot.spec import RobotSpec
 
 if TYPE_CHECKING:  # the world imports the device table, not the other way round
@@ -76,19 +78,54 @@ class Sensor:
     #: every sensor type a program may set this device's port to and read it (SETIN, SETINPUTMODE)
     SENSOR_TYPES: ClassVar[tuple[int, ...]] = ()
 
-    def __init__(self, port: int, world: World):
-        self.port = port
+    #: the kind-specific fields of a ``[[sensors]]`` table: name -> the values allowed (a
+    #: tuple of names or numbers) or a (low, high) range of numbers as a list
+    OPTIONS: ClassVar[dict[str, tuple | list]] = {}
+
+    def __init__(self, placement: SensorPlacement, world: World, rng_for: RngFor):
+        self.placement = placement
+        self.port = placement.port
         self.world = world
+
+    @classmethod
+    def placements(cls, spec: RobotSpec) -> list[SensorPlacement]:
+        """This kind's sensors in ``spec`` (its ``[[sensors]]`` or its flat wiring)."""
+        return [p for p in spec.placements if p.kind == cls.KIND]
 
     @classmethod
     def ports(cls, spec: RobotSpec) -> tuple[int, ...]:
         """The sensor ports (S1 = 0 .. S4 = 3) this kind occupies in ``spec``'s wiring."""
-        raise NotImplementedError
+        return tuple(p.port for p in cls.placements(spec))
+
+    @classmethod
+    def check(cls, placement: SensorPlacement) -> None:
+        """RobotConfigError naming the table for a kind-specific field this kind does not take
+        or a value it does not allow."""
+        for name, value in placement.options:
+            if name not in cls.OPTIONS:
+                allowed = ", ".join(["port", "kind", "x_cm", "y_cm", *cls.OPTIONS])
+                raise RobotConfigError(
+                    f"{placement.source}: a {cls.KIND} sensor has no field {name!r} "
+                    f"(its fields: {allowed})"
+                )
+            ok = cls.OPTIONS[name]
+            inside = (isinstance(value, int | float) and not isinstance(value, bool)
+                      and ok[0] <= value <= ok[1]) if isinstance(ok, list) else value in ok  # fmt: skip
+            if not inside:
+                say = (
+                    f"{ok[0]:g} to {ok[1]:g}"
+                    if isinstance(ok, list)
+                    else " or ".join(map(repr, ok))
+                )
+                raise RobotConfigError(
+                    f"{placement.source}: {name} = {value!r} is not allowed for a {cls.KIND} "
+                    f"sensor: use {say}"
+                )
 
     @classmethod
     def attach(cls, spec: RobotSpec, world: World, rng_for: RngFor) -> list[Sensor]:
-        """One device per port of :meth:`ports`, reading ``world``."""
-        return [cls(port, world) for port in cls.ports(spec)]
+        """One device per placement of this kind, reading ``world``."""
+        return [cls(p, world, rng_for) for p in cls.placements(spec)]
 
     @classmethod
     def marks(cls, spec: RobotSpec) -> list[Mark]:

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from nxtsim.robot.firmware import LIGHT_SPAN, SensorMode, SensorType, normalize
+from nxtsim.robot.placement import SensorPlacement
 from nxtsim.robot.spec import RobotSpec
 from nxtsim.sim.devices.base import MAX_RAW, InputValues, Mark, RngFor, Sensor, firmware_values
 from nxtsim.sim.devices.base import raw_of_percent as raw_for_span
@@ -75,32 +76,32 @@ class LightSensor(Sensor):
     SENSOR_MODE = SENSOR_MODE_PCTFULLSCALE
     SENSOR_TYPES = (SensorType.LIGHT_ACTIVE, SensorType.LIGHT_INACTIVE)
 
-    def __init__(self, port: int, world: World, rng: np.random.Generator):
-        super().__init__(port, world)
+    #: 1: LED on (reflected light, NXC SetSensorLight), 0: LED off (ambient)
+    OPTIONS = {"active": (0, 1)}
+
+    def __init__(self, placement: SensorPlacement, world: World, rng_for: RngFor):
+        super().__init__(placement, world, rng_for)
         spec = world.spec
         self.spec = spec
-        self.rng = rng
-        self.active = bool(spec.light_active)
+        first = self.placements(spec)[0].port == placement.port
+        # the first light sensor keeps the stream it always had (same seed, same log)
+        self.rng: np.random.Generator = rng_for(
+            "light-sensor" if first else f"light-sensor-S{placement.port + 1}"
+        )
+        self.active = bool(placement.option("active", spec.light_active))
         r = spec.light_spot_cm / 2
-        cx, cy = spec.light_x_cm, spec.light_y_cm
+        cx, cy = placement.x_cm, placement.y_cm
         angles = [2 * math.pi * k / SPOT_RING_POINTS for k in range(SPOT_RING_POINTS)]
         ring = [(cx + r * math.cos(a), cy + r * math.sin(a)) for a in angles]
         self.spot = [(cx, cy), *ring]  # body frame, cm
 
     @classmethod
-    def ports(cls, spec: RobotSpec) -> tuple[int, ...]:
-        return () if spec.light_sensor is None else (spec.light_sensor,)
-
-    @classmethod
-    def attach(cls, spec: RobotSpec, world: World, rng_for: RngFor) -> list[Sensor]:
-        return [cls(port, world, rng_for("light-sensor")) for port in cls.ports(spec)]
-
-    @classmethod
     def marks(cls, spec: RobotSpec) -> list[Mark]:
-        if spec.light_sensor is None:
-            return []
-        x, y, h = spec.light_x_cm, spec.light_y_cm, 1.0  # the sensor's 2 x 2 cm housing
-        return [Mark("light", ((x - h, y - h), (x + h, y - h), (x + h, y + h), (x - h, y + h)))]
+        h = 1.0  # the sensor's 2 x 2 cm housing
+        return [
+            Mark("light", ((x - h, y - h), (x + h, y - h), (x + h, y + h), (x - h, y + h)))
+            for x, y in ((p.x_cm, p.y_cm) for p in cls.placements(spec))
+        ]
 
     def reflectance(self) -> float:
         """The floor's reflectance (0..1) averaged over the spot under the sensor now."""

@@ -10,8 +10,14 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from nxtsim.robot.firmware import TOUCH_RAW_PRESSED, TOUCH_RAW_RELEASED, SensorType
-from nxtsim.robot.spec import RobotSpec
-from nxtsim.sim.devices.base import SENSOR_MODE_BOOLEAN, InputValues, Sensor, firmware_values
+from nxtsim.robot.placement import SensorPlacement
+from nxtsim.sim.devices.base import (
+    SENSOR_MODE_BOOLEAN,
+    InputValues,
+    RngFor,
+    Sensor,
+    firmware_values,
+)
 
 if TYPE_CHECKING:
     from nxtsim.sim.world import World
@@ -35,14 +41,13 @@ class TouchSensor(Sensor):
     SENSOR_MODE = SENSOR_MODE_BOOLEAN
     SENSOR_TYPES = (SensorType.SWITCH,)
 
-    @classmethod
-    def ports(cls, spec: RobotSpec) -> tuple[int, ...]:
-        return (spec.left_bumper, spec.right_bumper)
+    #: which half of the bumper bar presses it
+    OPTIONS = {"side": ("left", "right")}
 
-    def __init__(self, port: int, world: World):
-        super().__init__(port, world)
-        #: 0 for the left bumper switch, 1 for the right one (fixed by the wiring)
-        self.side = 0 if port == world.spec.left_bumper else 1
+    def __init__(self, placement: SensorPlacement, world: World, rng_for: RngFor):
+        super().__init__(placement, world, rng_for)
+        #: 0 for the left bumper switch, 1 for the right one
+        self.side = 0 if placement.option("side", "left") == "left" else 1
 
     def read(self) -> int:
         return self.world.bumpers()[self.side]

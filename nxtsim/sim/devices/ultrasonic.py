@@ -14,6 +14,7 @@ import numpy as np
 
 from nxtsim.robot.brick import US_DISTANCE_QUERY, US_DISTANCE_REGISTER, US_I2C_ADDRESS, US_NO_ECHO
 from nxtsim.robot.firmware import SensorType
+from nxtsim.robot.placement import SensorPlacement
 from nxtsim.robot.spec import RobotSpec
 from nxtsim.sim.devices.base import Mark, RngFor, Sensor
 
@@ -48,11 +49,12 @@ class Ultrasonic(Sensor):
     SENSOR_TYPES = (SensorType.LOWSPEED_9V, SensorType.LOWSPEED)
     NO_ECHO = US_NO_ECHO  # cm
 
-    def __init__(self, port: int, world: World, rng: np.random.Generator):
-        super().__init__(port, world)
+    def __init__(self, placement: SensorPlacement, world: World, rng_for: RngFor):
+        super().__init__(placement, world, rng_for)
         spec = world.spec
         self.spec = spec
-        self.rng = rng
+        # the sonar draws from the world's physics stream, as it always has (same seed, same log)
+        self.rng: np.random.Generator = world.rng
         half = math.radians(spec.sonar_cone_deg) / 2
         n = spec.sonar_rays
         #: the rays' directions off the heading, rad
@@ -60,26 +62,20 @@ class Ultrasonic(Sensor):
             [(-half + 2 * half * i / (n - 1)) if n > 1 else 0.0 for i in range(n)]
         )
         self.cos_max_incidence = math.cos(math.radians(spec.sonar_max_incidence_deg))
-        self.origin = (float(spec.sonar_x_cm), float(spec.sonar_y_cm))  # the rays' start, cm
+        self.origin = (placement.x_cm, placement.y_cm)  # the rays' start, cm
         self.reach_cm = spec.sonar_range_cm + RAY_MARGIN_CM  # how far the rays are cast, cm
         self.last_sample_ms: float | None = None
         self.held = self.NO_ECHO
 
     @classmethod
-    def ports(cls, spec: RobotSpec) -> tuple[int, ...]:
-        return (spec.ultrasonic,)
-
-    @classmethod
-    def attach(cls, spec: RobotSpec, world: World, rng_for: RngFor) -> list[Sensor]:
-        # the sonar draws from the world's physics stream, as it always has (same seed, same log)
-        return [cls(port, world, world.rng) for port in cls.ports(spec)]
-
-    @classmethod
     def marks(cls, spec: RobotSpec) -> list[Mark]:
-        sx = spec.sonar_x_cm  # the two "eyes" on top of the brick
-        return [
-            Mark("sonar", ((sx - 0.8, -2.5), (sx + 0.8, -2.5), (sx + 0.8, 2.5), (sx - 0.8, 2.5)))
-        ]
+        marks = []
+        for p in cls.placements(spec):  # the two "eyes" on top of the brick
+            sx, sy = p.x_cm, p.y_cm
+            box = ((sx - 0.8, sy - 2.5), (sx + 0.8, sy - 2.5), (sx + 0.8, sy + 2.5),
+                   (sx - 0.8, sy + 2.5))  # fmt: skip
+            marks.append(Mark("sonar", box))
+        return marks
 
     def sample_ms(self, now_ms: float) -> float:
         """The start (ms) of the ~20 Hz sample period ``now_ms`` falls in."""
