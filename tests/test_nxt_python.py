@@ -149,3 +149,24 @@ def test_nxt_python_uploads_lists_and_reads_back_a_file(served) -> None:
     assert list(brick.find_files()) == []
     with pytest.raises(nxt_error.NoActiveProgramError):
         brick.get_current_program_name()
+
+
+@pytest.mark.slow
+def test_turn_after_run_turns_what_it_was_asked(served) -> None:
+    """nxt-python's ``turn`` at its defaults after a ``run``: the counts a new SETOUTPUTSTATE
+    does not reset (firmware 1.29) keep its target right. (It used to turn 577 degrees.)"""
+    sim, nxt, server, brick = served
+    m = brick.get_motor(nxt_motor.Port.C)
+    m.run(60)
+    time.sleep(1.0)
+    m.idle()
+    time.sleep(0.3)
+    start = m.get_tacho()
+    m.turn(40, 180)  # polls the tacho count; brakes once within 30 degrees of the target
+    time.sleep(0.3)
+    end = m.get_tacho()
+    turned = end.rotation_count - start.rotation_count
+    assert end.tacho_count - start.tacho_count == turned  # neither count was reset
+    # nxt-python stops at a poll within 30 degrees of the target or past it, and polls every
+    # 0.1 s: at power 40 (400 deg/s regulated) that is up to 40 degrees past 180
+    assert 150 <= turned <= 225, turned

@@ -60,6 +60,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "a stand-in for a real robot that is not the default one",
     )
     parser.add_argument(
+        "--events",
+        metavar="SCRIPT",
+        help='sounds a sound sensor hears at brick seconds, e.g. "5.0:clap,12:shout" '
+        "(clap, shout, whistle, talk)",
+    )
+    parser.add_argument(
         "--place",
         type=float,
         nargs=3,
@@ -85,6 +91,9 @@ def _check_flags(args: argparse.Namespace) -> None:
             f"--latency-ms {args.latency_ms:g}: give a finite number of ms in "
             f"0..{MAX_LATENCY_MS:g} (real Bluetooth: about 30)"
         )
+    from nxtsim.sim.devices.sound import parse_events
+
+    parse_events(args.events)
     if args.place and not all(math.isfinite(v) for v in args.place):
         raise RunError(f"--place {' '.join(f'{v:g}' for v in args.place)}: give finite numbers")
     for f in args.fault:
@@ -110,4 +119,5 @@ def run(args: argparse.Namespace) -> int:
         faults=args.fault,
         place=tuple(args.place) if args.place else None,
         robot=args.robot,
+        events=args.events,
     )

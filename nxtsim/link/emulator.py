@@ -216,6 +216,8 @@ class EmulatedNxt:
             self.last_keepalive_ms = self.sim_ms
             return lcp.KeepAliveReply(ok, self.sleep_limit_ms)
         if isinstance(c, lcp.PlayTone):
+            if hasattr(self.brick, "play_tone"):  # a sound sensor on the robot hears it
+                self.brick.play_tone(c.frequency, c.duration)
             return lcp.StatusReply(ok, c.OPCODE)
         if isinstance(c, lcp.LsWrite | lcp.LsGetStatus | lcp.LsRead):
             return self._low_speed(c)
@@ -336,20 +338,26 @@ def serve(
     out: Any = None,
     runner_factory: Callable[[EmulatedNxt], ProgramRunner] | None = None,
     robot: dict[str, Any] | str | None = None,
+    events: str | None = None,
 ) -> int:
     """``nxtsim serve``: build the Simulation, print ``device: PATH`` (or ``tcp: HOST:PORT``),
     flushed at once, and serve until Ctrl-C or a disconnect fault. Returns the exit status.
 
     ``runner_factory(nxt)`` gives the program runner of the emulated brick ``nxt`` (its
     simulation, lock and clock), for STARTPROGRAM. ``robot`` (a robot file or a table of
-    RobotSpec fields) is the robot behind the brick, the default one when None."""
+    RobotSpec fields) is the robot behind the brick, the default one when None; ``events``
+    (``"5.0:clap,12:shout"``) are sounds at brick seconds that a sound sensor hears."""
     from nxtsim.sim.simulation import Simulation
 
     out = out or sys.stdout
     parsed = [parse_fault(f) for f in faults]
     if place is not None and not all(math.isfinite(v) for v in place):
         raise RunError(f"place must be three finite numbers (x cm, y cm, heading deg), got {place}")
+    from nxtsim.sim.devices.sound import parse_events
+
     sim = Simulation(arena=arena, seed=seed, robot=robot or None)
+    for at_s, kind in parse_events(events):  # sounds the robot's sound sensor hears
+        sim.schedule_sound(at_s, kind)
     if place is not None:
         sim.place_robot(*place)
 

@@ -23,6 +23,7 @@ PROGRAM_FLAGS = {
     "max_instructions": "--max-instructions",
     "buttons": "--buttons",
     "instructions_per_s": "--instructions-per-s",
+    "events": "--events",
 }
 
 
@@ -57,6 +58,12 @@ def add_program_arguments(p: argparse.ArgumentParser) -> None:
         metavar="SCRIPT",
         help='button presses at brick seconds, e.g. "120:right,300:enter" '
         "(left, right, enter, exit)",
+    )
+    g.add_argument(
+        "--events",
+        metavar="SCRIPT",
+        help='sounds a sound sensor hears at brick seconds, e.g. "5.0:clap,12:shout" '
+        "(clap, shout, whistle, talk)",
     )
     g.add_argument(
         "--instructions-per-s",
@@ -101,11 +108,27 @@ def program_limits(args: argparse.Namespace):
     return limits, check_instructions_per_s(ips)
 
 
+def sound_script_sim(args: argparse.Namespace):
+    """The Simulation with ``--events`` scheduled (None without them: the run makes its own)."""
+    from nxtsim.sim.devices.sound import parse_events
+
+    events = parse_events(getattr(args, "events", None))
+    if not events:
+        return None
+    import nxtsim
+
+    sim = nxtsim.Simulation(arena=args.arena, seed=args.seed, robot=args.robot)
+    for at_s, kind in events:
+        sim.schedule_sound(at_s, kind)
+    return sim
+
+
 def run_program_command(args: argparse.Namespace) -> int:
     """Run ``args.controller`` (a .rxe/.nxc path) and print what happened."""
     from nxtsim.vm.run import run_program
 
     limits, ips = program_limits(args)
+    sim = sound_script_sim(args)
     result = run_program(
         args.controller,
         arena=args.arena,
@@ -118,6 +141,7 @@ def run_program_command(args: argparse.Namespace) -> int:
         instructions_per_s=ips,
         robot=args.robot,
         plots=not args.no_plots,
+        sim=sim,
     )
     s = result.summary
     print(

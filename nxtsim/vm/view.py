@@ -157,6 +157,10 @@ class _Frame:
         lines = [f"{self.name}   brick time {vm.tick / 1000:7.1f} s",
                  f"{vm.instructions:,} instructions   speed x{speed:g}",
                  "arrows, Enter: NXT buttons   Backspace: exit", status]  # fmt: skip
+        warnings = vm.io.all_warnings() + vm.sys.warnings
+        if warnings:  # unmodelled or missing hardware: one line, the latest, and how many
+            more = f" (+{len(warnings) - 1} more)" if len(warnings) > 1 else ""
+            lines.append(f"warning: {warnings[-1][:70]}{more}")
         x, y = self.lcd_pos[0], self.lcd_pos[1] + self.lcd_h + 20
         for k, text in enumerate(lines):
             screen.blit(self.font.render(text, True, COLORS["text"]), (x, y + 26 * k))

@@ -102,6 +102,9 @@ def _play_tone(vm, m):
     vm.sys.tones.append({"time_ms": vm.tick, "frequency_hz": freq, "duration_ms": dur,
                          "volume": volume, "loop": bool(V[m[3]])})  # fmt: skip
     vm.sys.tone_end_ms = vm.tick + dur
+    vm.sync()
+    if hasattr(vm.brick, "play_tone"):  # a sound sensor on the robot hears it
+        vm.brick.play_tone(freq, dur)
     vm.log("tone", -1, f"{freq} Hz", dur)
     put(vm, m[0], 0)
 
