@@ -173,3 +173,58 @@ def test_a_robot_file_with_sensor_tables_loads(tmp_path):
     sim = nxtsim.Simulation(arena="A", seed=0, robot=path)
     assert [sim.world.sensors.get(p).active for p in (0, 1)] == [True, False]
     assert spec.light_sensor == 0  # the first light sensor, for the code that knows one
+
+
+FOLLOWER_ROBOT = {"sensors": [{"port": "S1", "kind": "light", "x_cm": 8.0, "y_cm": 1.5},
+                              {"port": "S2", "kind": "light", "x_cm": 8.0, "y_cm": -1.5}]}  # fmt: skip
+
+
+def _off_tape_cm(sim: nxtsim.Simulation) -> float:
+    """How far the point between the two light sensors is from arena D's tape (cm)."""
+    import math
+
+    x, y, h = sim.robot_pose()
+    px, py = x + 8.0 * math.cos(math.radians(h)), y + 8.0 * math.sin(math.radians(h))
+    line = sim.arena.floor[0].points
+    best = float("inf")
+    for (ax, ay), (bx, by) in zip(line, line[1:], strict=False):
+        dx, dy = bx - ax, by - ay
+        t = max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy) / (dx * dx + dy * dy)))
+        best = min(best, math.hypot(px - ax - t * dx, py - ay - t * dy))
+    return best
+
+
+@pytest.mark.slow
+def test_a_two_sensor_nxc_line_follower_follows_arena_d_on_the_vm_and_on_serve():
+    """tests/nxc/follow2.nxc (nbc-compiled) laps arena D's oval: on the VM, and uploaded to the
+    emulated brick and started over LCP, the same program on the same robot does the same."""
+    import math
+
+    from nxtsim.vm.program import make_program_runner
+    from nxtsim.vm.run import ProgramSession
+
+    sim = nxtsim.Simulation(arena="D", seed=0, robot=FOLLOWER_ROBOT)
+    session = ProgramSession(NXC / "follow2.rxe", out=None, sim=sim)
+    poses, off = [], []
+    for _ in range(250):  # 25 s of brick time
+        session.advance(100)
+        poses.append(sim.robot_pose())
+        off.append(_off_tape_cm(sim))
+    path = sum(math.dist(a[:2], b[:2]) for a, b in zip(poses, poses[1:], strict=False))
+    assert max(off) < 2.0 and path > 308  # more than one lap of the 308 cm oval, on the tape
+    assert session.vm.io.all_warnings() == []
+
+    served = nxtsim.Simulation(arena="D", seed=0, robot=FOLLOWER_ROBOT)
+    t = [0.0]
+    nxt = EmulatedNxt(served, clock=lambda: t[0], log=lambda text: None,
+                      program_runner=make_program_runner(served.brick))  # fmt: skip
+    nxt.files.files["follow2.rxe"] = (NXC / "follow2.rxe").read_bytes()
+    reply = lcp.decode_reply(nxt.handle(lcp.encode_command(lcp.StartProgram("follow2.rxe"))))
+    assert reply.status == 0
+    off_served = []
+    for _ in range(250):
+        t[0] += 0.1
+        nxt.advance()
+        off_served.append(_off_tape_cm(served))
+    assert max(off_served) < 2.0
+    assert math.dist(served.robot_pose()[:2], sim.robot_pose()[:2]) < 5.0  # the same run

@@ -111,6 +111,7 @@ SETTINGS: dict[str, str] = {
     "right_bumper": "the course's wiring",
     "ultrasonic": "the course's wiring",
     "sensors_extra": "reserved",
+    "sensors": "a robot file's [[sensors]] tables: which sensors, where (the flat wiring when empty)",
     **{
         name: "the light sensor: not on the paper's robot (light_sensor_port 0)"
         for name in (

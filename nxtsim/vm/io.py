@@ -100,9 +100,11 @@ class BrickIO:
             row[F_P], row[F_I], row[F_D] = self.ports.ports[port].pid
 
     def warn(self, note: str) -> None:
-        """Record ``note`` once."""
+        """Record ``note`` once (and tell the brick's output module, whose hook the emulated
+        brick's server log is)."""
         if note not in self.warnings:
             self.warnings.append(note)
+            self.ports.warn(note)
 
     def all_warnings(self) -> list[str]:
         """This run's warnings: the input ports' and the output module's."""
