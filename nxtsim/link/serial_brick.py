@@ -428,6 +428,15 @@ def connect(spec: str, *, time_scale: float = 1.0, robot: Any = None, **kwargs: 
     """A :class:`SerialBrick` for a ``--brick`` value (``serial:/dev/rfcomm0``, ``serial:COM3``,
     ``tcp:HOST:PORT``); ``robot`` (a RobotSpec) gives the wiring, else the course's."""
     url = parse_brick_spec(spec)
+    placements = getattr(robot, "sensors", ()) if robot is not None else ()
+    if placements:  # a robot file's [[sensors]]: the kinds SerialBrick reads, where they are
+        for p in placements:
+            if p.kind == "touch":
+                side = "left_bumper" if p.option("side", "left") == "left" else "right_bumper"
+                kwargs.setdefault(side, p.port)
+            elif p.kind in ("ultrasonic", "light"):
+                kwargs.setdefault("light_sensor" if p.kind == "light" else p.kind, p.port)
+        kwargs.setdefault("ultrasonic", None)
     if robot is not None:
         for name in ("left_motor", "right_motor", "left_bumper", "right_bumper", "ultrasonic"):
             if hasattr(robot, name):

@@ -95,7 +95,7 @@ class BrickIO:
         self.ports = output_ports(brick)
         self.ports.on_event = lambda port, what: vm.log("motor", port, what, 0)
         for port in range(3):  # a program starts with its counters at 0
-            self.ports.update(port, UF_RESET_COUNT | UF_RESET_BLOCK | UF_RESET_ROTATION)
+            self.ports.zero_counts(port)
         for port, row in enumerate(self.out):
             row[F_P], row[F_I], row[F_D] = self.ports.ports[port].pid
 

@@ -310,6 +310,13 @@ class OutputPorts:
                 "(not modelled: the port turns nothing)"
             )
 
+    def zero_counts(self, index: int) -> None:
+        """All three counts of port ``index`` to 0 and its goal with them (a program's start)."""
+        self._refresh()
+        p = self.ports[index]
+        p.zero = [p.raw, p.raw, p.raw]
+        p.to_run = 0
+
     def counts(self, index: int) -> tuple[int, int, int]:
         """(TachoCount, BlockTachoCount, RotationCount) of port ``index`` now."""
         self._refresh()
