@@ -8,7 +8,7 @@ import nxtsim
 from nxtsim.link import lcp
 from nxtsim.link.emulator import EmulatedNxt
 from nxtsim.robot.firmware import OutputMode, RegulationMode, RunState
-from nxtsim.sim.devices.output_port import OutputPorts
+from nxtsim.sim.devices.output_module import OutputPorts
 
 ON = OutputMode.MOTORON
 REG = OutputMode.MOTORON | OutputMode.REGULATED | OutputMode.BRAKE

@@ -8,7 +8,7 @@ telegrams is :class:`nxtsim.link.server.EmulatorServer`; ``nxtsim serve`` is :fu
 
 Emulated devices (protocol facts as in :mod:`nxtsim.link.lcp`):
 
-- motors: the brick's output module (:mod:`nxtsim.sim.devices.output_port`, the VM's too).
+- motors: the brick's output module (:mod:`nxtsim.sim.devices.output_module`, the VM's too).
   SETOUTPUTSTATE sets mode, power, regulation, turn ratio, run state and tacho limit as firmware
   1.29 does (UPDATE_MODE, UPDATE_SPEED, UPDATE_TACHO_LIMIT; it resets no count); GETOUTPUTSTATE
   reports the run state and the tacho, block tacho and rotation counts; RESETMOTORPOSITION
@@ -48,7 +48,7 @@ from nxtsim.link.server import EmulatorServer
 from nxtsim.robot.brick import US_NO_ECHO
 from nxtsim.robot.firmware import UpdateFlag
 from nxtsim.robot.ports import sensor_name
-from nxtsim.sim.devices.output_port import output_ports
+from nxtsim.sim.devices.output_module import output_ports
 
 __all__ = [
     "FAULT_KINDS",

@@ -2,7 +2,7 @@
 modelled sensor), and the low-speed (I2C) channel that talks to the ultrasonic sensor.
 
 Field numbers and flag bits are the firmware's (:mod:`nxtsim.robot.firmware`). The output module
-is :mod:`nxtsim.sim.devices.output_port` (the emulator's too): TachoCount, BlockTachoCount and
+is :mod:`nxtsim.sim.devices.output_module` (the emulator's too): TachoCount, BlockTachoCount and
 RotationCount reset only on their flags, TachoLimit ends RUNNING/RAMPUP/RAMPDOWN moves, speed
 regulation and synchronisation act every 100 ms. An input port reads its device through the
 Brick's ``input_values`` (the device table, :mod:`nxtsim.sim.devices`): raw, normalised and scaled
@@ -30,7 +30,7 @@ from nxtsim.robot.firmware import (
     UpdateFlag,
 )
 from nxtsim.robot.ports import sensor_name
-from nxtsim.sim.devices.output_port import output_ports
+from nxtsim.sim.devices.output_module import output_ports
 
 __all__ = ["BrickIO", "US_ADDRESS"]
 
