@@ -13,12 +13,13 @@ from collections.abc import Callable
 
 from nxtsim.link.direct import US_DISTANCE_REGISTER, US_I2C_ADDRESS, LsWrite, SensorType
 from nxtsim.link.telegram import Status
+from nxtsim.sim.devices.ultrasonic import US_INFO_REGISTERS
 
 __all__ = ["I2C_BYTE_MS", "US_STRINGS", "I2cPort"]
 
 I2C_BYTE_MS = 1.0  # ms of brick time per byte of a low-speed (I2C) transaction (~9.6 kbit/s)
 #: the ultrasonic sensor's identity: per-register strings (read zero padded to the length asked)
-US_STRINGS = {0x00: b"V1.0", 0x08: b"LEGO", 0x10: b"Sonar", 0x14: b"10E-2m"}
+US_STRINGS = US_INFO_REGISTERS  # the sonar's identification registers (the device's)
 _LOWSPEED_TYPES = (SensorType.LOWSPEED, SensorType.LOWSPEED_9V)
 
 

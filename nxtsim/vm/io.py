@@ -19,9 +19,7 @@ from nxtsim.errors import PortError
 from nxtsim.robot.firmware import (
     INVALID_RELOAD_MS,
     INVALID_RELOAD_SOUND_MS,
-    MODE_MASK,
-    TOUCH_RAW_PRESSED,
-    TOUCH_RAW_RELEASED,
+    US_DISTANCE_REGISTER,
     US_I2C_ADDRESS,
     InputField,
     OutputField,
@@ -31,6 +29,7 @@ from nxtsim.robot.firmware import (
 )
 from nxtsim.robot.ports import sensor_name
 from nxtsim.sim.devices.output_module import output_ports
+from nxtsim.sim.devices.ultrasonic import US_INFO_REGISTERS
 
 __all__ = ["BrickIO", "US_ADDRESS"]
 
@@ -63,9 +62,8 @@ I2C_SETUP_MS = 1  # one low-speed module pass to start the transaction
 STAT_COMM_PENDING, ERR_COMM_CHAN_NOT_READY, ERR_COMM_BUS_ERR = 32, -32, -35
 ERR_COMM_CHAN_INVALID, ERR_INVALID_SIZE = -33, -19
 LS_BUFFER_SIZE = 16  # bytes (SIZE_OF_LSBUF)
-US_REGISTERS = {0x00: b"V1.0", 0x08: b"LEGO", 0x10: b"Sonar", 0x14: b"10E-2m", 0x41: b"\x02"}
-US_MEASUREMENT = 0x42  # first of the eight measurement registers
-_KEEP = (TOUCH_RAW_PRESSED, TOUCH_RAW_RELEASED, MODE_MASK)  # re-exported for older callers
+US_REGISTERS = {**US_INFO_REGISTERS, 0x41: b"\x02"}  # 0x41: the command (continuous measurement)
+US_MEASUREMENT = US_DISTANCE_REGISTER  # first of the eight measurement registers
 
 
 class _LowSpeed:

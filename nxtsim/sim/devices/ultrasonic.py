@@ -28,9 +28,12 @@ __all__ = [
     "US_DISTANCE_REGISTER",
     "US_DISTANCE_QUERY",
     "SENSOR_TYPE_LOWSPEED_9V",
+    "US_INFO_REGISTERS",
 ]
 
 SENSOR_TYPE_LOWSPEED_9V = SensorType.LOWSPEED_9V  # LCP sensor type: an I2C sensor at 9 V
+#: the sensor's read-only registers: version, product id, sensor type, measurement units
+US_INFO_REGISTERS = {0x00: b"V1.0", 0x08: b"LEGO", 0x10: b"Sonar", 0x14: b"10E-2m"}
 RAY_MARGIN_CM = 60.0  # rays reach this far past the range, so an echo just beyond reads 255
 
 
