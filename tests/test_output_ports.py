@@ -4,12 +4,15 @@ and synchronisation. The brick's clock is a fake one moved by the test (no wall 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import nxtsim
 from nxtsim.link import lcp
 from nxtsim.link.emulator import EmulatedNxt
 from nxtsim.robot.firmware import OutputMode, RegulationMode, RunState
 from nxtsim.sim.devices.output_module import OutputPorts
 
+NXC = Path(__file__).parent / "nxc"
 ON = OutputMode.MOTORON
 REG = OutputMode.MOTORON | OutputMode.REGULATED | OutputMode.BRAKE
 
@@ -166,3 +169,20 @@ def test_the_brick_api_path_is_untouched():
     sim2.brick.on_fwd(nxtsim.OUT_BC, 80)
     sim2.brick.wait(500)
     assert (sim2.brick.motor_rotation_count(nxtsim.OUT_B), sim2.robot_pose()) == reference
+
+
+def test_nxc_regulated_synced_and_rotated_motors_on_the_vm():
+    """tests/nxc/sync.nxc (nbc-compiled): OnFwdReg, OnFwdSync and RotateMotorEx through the VM's
+    SETOUT/GETOUT, on a fresh and on a low battery."""
+    from nxtsim.vm.run import run_program
+
+    for volts in (9.4, 7.0):
+        sim = nxtsim.Simulation(arena=nxtsim.Arena.box(600, 600), seed=0)
+        sim.place_robot(300.0, 300.0, 90.0)
+        sim.set_battery(volts)
+        r = run_program(NXC / "sync.rxe", out=None, plots=False, sim=sim)
+        assert r.summary["status"] == "finished" and r.summary["warnings"] == []
+        speed, sync_b, sync_c, rot_b, rot_c = map(int, r.files["sync.txt"].split())
+        assert abs(speed - 400) <= 20  # OnFwdReg(40): 400 deg/s on either battery
+        assert sync_b > 300 and abs(sync_b - sync_c) <= 3  # OnFwdSync: together
+        assert abs(rot_b - 360) <= 10 and abs(rot_c - 360) <= 10  # RotateMotorEx(360)
