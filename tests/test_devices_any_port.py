@@ -94,6 +94,11 @@ def test_a_sensor_set_up_where_the_robot_has_another_is_a_warning_naming_port_an
     assert notes == [f"warning: {w}" for w in nxt.warnings]  # each said once
     reply = lcp.decode_reply(nxt.handle(lcp.encode_command(lcp.GetInputValues(0))))
     assert (reply.raw, reply.normalized, reply.scaled) == (1023, 0, 0)  # an open light port
+    nxt.handle(lcp.encode_command(lcp.SetInputMode(2, SensorType.SWITCH, 0x40)))  # a touch port
+    assert nxt.warnings[-1] == (
+        "S3: sensor mode TRANSITIONCNT is not modelled (the scaled value reads the normalised "
+        "value)"
+    )
 
 
 @pytest.mark.slow

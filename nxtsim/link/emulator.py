@@ -48,6 +48,7 @@ from nxtsim.link.server import EmulatorServer
 from nxtsim.robot.brick import US_NO_ECHO
 from nxtsim.robot.firmware import UpdateFlag
 from nxtsim.robot.ports import sensor_name
+from nxtsim.sim.devices import mode_note
 from nxtsim.sim.devices.output_module import output_ports
 
 __all__ = [
@@ -207,6 +208,8 @@ class EmulatedNxt:
                 note = self.brick.input_device_note(c.port, c.sensor_type)
                 if note:
                     self._warn(f"{sensor_name(c.port)}: {note}")
+            if mode_note(c.sensor_mode):
+                self._warn(f"{sensor_name(c.port)}: {mode_note(c.sensor_mode)}")
             return lcp.StatusReply(ok, c.OPCODE)
         if isinstance(c, lcp.GetInputValues):
             return self._input_values(c.port)

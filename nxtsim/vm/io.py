@@ -28,6 +28,7 @@ from nxtsim.robot.firmware import (
     UpdateFlag,
 )
 from nxtsim.robot.ports import sensor_name
+from nxtsim.sim.devices import mode_note
 from nxtsim.sim.devices.output_module import output_ports
 from nxtsim.sim.devices.ultrasonic import US_INFO_REGISTERS
 
@@ -185,6 +186,8 @@ class BrickIO:
             self._check_device(port, value)
         elif field == I_INVALID and value:
             self.invalid_until[port] = max(self.invalid_until[port], now + 1)
+        elif field == I_MODE and mode_note(value):
+            self.warn(f"{sensor_name(port)}: {mode_note(value)}")
         row[field] = value
 
     def _check_device(self, port: int, sensor_type: int) -> None:

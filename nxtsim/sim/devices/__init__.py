@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from nxtsim.errors import RobotConfigError
-from nxtsim.robot.firmware import SensorType
+from nxtsim.robot.firmware import MODE_MASK, SensorMode, SensorType, scale
 from nxtsim.robot.ports import sensor_name
 from nxtsim.robot.spec import RobotSpec
 from nxtsim.sim.devices.base import InputValues, Mark, RngFor, Sensor, open_port_values
@@ -48,6 +48,7 @@ __all__ = [
     "MODE_BRAKE",
     "MODE_COAST",
     "device_marks",
+    "mode_note",
     "wiring_text",
 ]
 
@@ -112,6 +113,18 @@ def check_placements(spec: RobotSpec) -> None:
                 f"{kinds}"
             )
         kind.check(placement)
+
+
+def mode_note(sensor_mode: int) -> str | None:
+    """None for a sensor mode whose scaled value is modelled (RAW, BOOLEAN, PCTFULLSCALE); else
+    the words of the warning (the counting and conversion modes report the normalised value)."""
+    if scale(sensor_mode, 0) is not None:
+        return None
+    try:
+        name = SensorMode(sensor_mode & MODE_MASK).name
+    except ValueError:
+        name = f"{sensor_mode:#04x}"
+    return f"sensor mode {name} is not modelled (the scaled value reads the normalised value)"
 
 
 def type_name(sensor_type: int) -> str:
