@@ -48,6 +48,8 @@ def _sound(nxt: Any, c: lcp.Command) -> lcp.Reply:
     if isinstance(c, lcp.PlayTone):
         s.freq_hz, s.duration_ms, s.mode, s.until_ms = c.frequency, c.duration, 2, now + c.duration
         s.played.append((now, f"tone {c.frequency} Hz {c.duration} ms"))
+        if hasattr(nxt.brick, "play_tone"):  # a sound sensor on the robot hears it
+            nxt.brick.play_tone(c.frequency, c.duration)
         return _ok(c)
     if isinstance(c, lcp.StopSoundPlayback):
         s.until_ms = 0.0

@@ -324,6 +324,6 @@ def _summary(session: ProgramSession, reason: str | None, error: str | None, wal
         },
         "brick_name": vm.sys.maps.brick_name,
         "lcd_updates": vm.sys.lcd.updates,
-        "warnings": list(files.warnings) + list(vm.sys.warnings),
+        "warnings": list(files.warnings) + list(vm.sys.warnings) + vm.io.all_warnings(),
         "final_pose": {"x_cm": round(x, 2), "y_cm": round(y, 2), "heading_deg": round(h, 1)},
     }

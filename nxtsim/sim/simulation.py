@@ -20,8 +20,16 @@ import numpy as np
 from nxtsim.arena.model import Arena, Pose
 from nxtsim.errors import PortError, RobotConfigError, RunError
 from nxtsim.robot.ports import OUTPUT_PORTS, SENSOR_PORTS, output_name, sensor_name
-from nxtsim.robot.spec import RobotSpec, check_field
-from nxtsim.sim.devices import MODE_BRAKE, MODE_COAST, MODE_ON, Motor, Sensor, wiring_text
+from nxtsim.robot.spec import SENSOR_PORT_FIELDS, RobotSpec, check_field
+from nxtsim.sim.devices import (
+    MODE_BRAKE,
+    MODE_COAST,
+    MODE_ON,
+    InputValues,
+    Motor,
+    Sensor,
+    wiring_text,
+)
 from nxtsim.sim.fit import check_robot_fits
 from nxtsim.sim.world import World
 
@@ -204,6 +212,21 @@ class SimBrick:
         """Battery voltage in mV, in ~14 mV steps."""
         return self._world.battery.level_mv()
 
+    # --------------------------------------------------------------- the firmware's view
+    def input_values(self, port: int, sensor_type: int, sensor_mode: int) -> InputValues:
+        """The input module's fields (raw, normalized, scaled) of sensor port ``port`` (0..3)
+        set to ``sensor_type``/``sensor_mode``, as the device there makes them: what the VM's
+        GETIN and the emulator's GETINPUTVALUES read (an open input where nothing answers)."""
+        return self._world.sensors.input_values(port, sensor_type, sensor_mode)
+
+    def play_tone(self, frequency_hz: int, duration_ms: int) -> None:
+        """The brick's speaker plays a tone (NXC ``PlayTone``): a sound sensor hears it."""
+        self._world.sound.play_tone(self._world.time_ms, frequency_hz, duration_ms)
+
+    def input_device_note(self, port: int, sensor_type: int) -> str | None:
+        """None when the device on ``port`` answers ``sensor_type``; else why it does not."""
+        return self._world.sensors.mismatch(port, sensor_type)
+
 
 class Simulation:
     """A simulated NXT robot in an arena: ``sim.brick`` is its Brick, time moves by ``brick.wait``.
@@ -232,7 +255,11 @@ class Simulation:
         if isinstance(robot, RobotSpec):
             spec = robot
         elif isinstance(robot, dict):
-            spec = RobotSpec.from_dict({**self.arena.robot, **robot})
+            base = dict(self.arena.robot)
+            if "sensors" in robot:  # the robot's own sensor list replaces the arena's wiring
+                for key in (*SENSOR_PORT_FIELDS, "light_sensor_port"):
+                    base.pop(key, None)
+            spec = RobotSpec.from_dict({**base, **robot})
         elif robot is not None:
             spec = RobotSpec.load(robot)
         else:
@@ -273,6 +300,17 @@ class Simulation:
     def robot_pose(self) -> tuple[float, float, float]:
         """(x_cm, y_cm, heading_deg) of the axle centre — simulator only."""
         return self.world.pose()
+
+    def schedule_sound(self, at_s: float, kind: str) -> None:
+        """A scripted sound event (``"clap"``, ``"shout"``, ...: :data:`~nxtsim.sim.devices.sound.SOUND_EVENTS`)
+        ``at_s`` seconds of brick time after the start; a sound sensor hears it."""
+        from nxtsim.sim.devices.sound import SOUND_EVENTS
+
+        if kind not in SOUND_EVENTS:
+            raise RunError(
+                f"sound event {kind!r} is not known: use one of {', '.join(SOUND_EVENTS)}"
+            )
+        self.world.sound.schedule(at_s, kind)
 
     def set_battery(self, volts: float) -> None:
         """Fit batteries of ``volts`` open-circuit voltage (9.4 fresh, ~7 low)."""

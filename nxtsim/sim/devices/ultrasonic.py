@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from nxtsim.robot.brick import US_DISTANCE_QUERY, US_DISTANCE_REGISTER, US_I2C_ADDRESS, US_NO_ECHO
+from nxtsim.robot.firmware import SensorType
+from nxtsim.robot.placement import SensorPlacement
 from nxtsim.robot.spec import RobotSpec
 from nxtsim.sim.devices.base import Mark, RngFor, Sensor
 
@@ -26,9 +28,12 @@ __all__ = [
     "US_DISTANCE_REGISTER",
     "US_DISTANCE_QUERY",
     "SENSOR_TYPE_LOWSPEED_9V",
+    "US_INFO_REGISTERS",
 ]
 
-SENSOR_TYPE_LOWSPEED_9V = 0x0B  # LCP sensor type: an I2C sensor powered at 9 V
+SENSOR_TYPE_LOWSPEED_9V = SensorType.LOWSPEED_9V  # LCP sensor type: an I2C sensor at 9 V
+#: the sensor's read-only registers: version, product id, sensor type, measurement units
+US_INFO_REGISTERS = {0x00: b"V1.0", 0x08: b"LEGO", 0x10: b"Sonar", 0x14: b"10E-2m"}
 RAY_MARGIN_CM = 60.0  # rays reach this far past the range, so an echo just beyond reads 255
 
 
@@ -44,13 +49,15 @@ class Ultrasonic(Sensor):
     KIND = "ultrasonic"
     READ_WITH = "sensor_us"
     SENSOR_TYPE = SENSOR_TYPE_LOWSPEED_9V
+    SENSOR_TYPES = (SensorType.LOWSPEED_9V, SensorType.LOWSPEED)
     NO_ECHO = US_NO_ECHO  # cm
 
-    def __init__(self, port: int, world: World, rng: np.random.Generator):
-        super().__init__(port, world)
+    def __init__(self, placement: SensorPlacement, world: World, rng_for: RngFor):
+        super().__init__(placement, world, rng_for)
         spec = world.spec
         self.spec = spec
-        self.rng = rng
+        # the sonar draws from the world's physics stream, as it always has (same seed, same log)
+        self.rng: np.random.Generator = world.rng
         half = math.radians(spec.sonar_cone_deg) / 2
         n = spec.sonar_rays
         #: the rays' directions off the heading, rad
@@ -58,26 +65,20 @@ class Ultrasonic(Sensor):
             [(-half + 2 * half * i / (n - 1)) if n > 1 else 0.0 for i in range(n)]
         )
         self.cos_max_incidence = math.cos(math.radians(spec.sonar_max_incidence_deg))
-        self.origin = (float(spec.sonar_x_cm), float(spec.sonar_y_cm))  # the rays' start, cm
+        self.origin = (placement.x_cm, placement.y_cm)  # the rays' start, cm
         self.reach_cm = spec.sonar_range_cm + RAY_MARGIN_CM  # how far the rays are cast, cm
         self.last_sample_ms: float | None = None
         self.held = self.NO_ECHO
 
     @classmethod
-    def ports(cls, spec: RobotSpec) -> tuple[int, ...]:
-        return (spec.ultrasonic,)
-
-    @classmethod
-    def attach(cls, spec: RobotSpec, world: World, rng_for: RngFor) -> list[Sensor]:
-        # the sonar draws from the world's physics stream, as it always has (same seed, same log)
-        return [cls(port, world, world.rng) for port in cls.ports(spec)]
-
-    @classmethod
     def marks(cls, spec: RobotSpec) -> list[Mark]:
-        sx = spec.sonar_x_cm  # the two "eyes" on top of the brick
-        return [
-            Mark("sonar", ((sx - 0.8, -2.5), (sx + 0.8, -2.5), (sx + 0.8, 2.5), (sx - 0.8, 2.5)))
-        ]
+        marks = []
+        for p in cls.placements(spec):  # the two "eyes" on top of the brick
+            sx, sy = p.x_cm, p.y_cm
+            box = ((sx - 0.8, sy - 2.5), (sx + 0.8, sy - 2.5), (sx + 0.8, sy + 2.5),
+                   (sx - 0.8, sy + 2.5))  # fmt: skip
+            marks.append(Mark("sonar", box))
+        return marks
 
     def sample_ms(self, now_ms: float) -> float:
         """The start (ms) of the ~20 Hz sample period ``now_ms`` falls in."""

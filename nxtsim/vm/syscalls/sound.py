@@ -85,6 +85,9 @@ class Sound:
                                "duration_ms": self.duration_ms, "volume": self.volume,
                                "loop": bool(loop)})  # fmt: skip
         vm.log("tone", -1, f"{self.freq_hz} Hz", self.duration_ms)
+        if hasattr(vm.brick, "play_tone"):  # a sound sensor on the robot hears it
+            vm.sync()
+            vm.brick.play_tone(self.freq_hz, self.duration_ms)
 
     def play_file(self, name: str, volume: int, loop: bool) -> None:
         """Play (log) the sound file ``name`` from the brick's files."""
