@@ -8,26 +8,26 @@ access goes through :attr:`EmulatedNxt.lock`. The server that carries the telegr
 
 Emulated devices (protocol facts as in :mod:`nxtsim.link.lcp`):
 
-- motors: SETOUTPUTSTATE drives the simulated wheels (mode ON with a non-zero power and a run state
-  other than IDLE runs the motor; BRAKE with power 0 brakes; anything else coasts). Regulation and
-  turn ratio are accepted and ignored, a tacho limit too (the motor runs until told otherwise).
-  GETOUTPUTSTATE reports the tacho count, the block tacho count and the rotation count;
-  RESETMOTORPOSITION ``relative=True`` zeroes the block tacho count, ``False`` the rotation count.
-- touch sensors (SETINPUTMODE type 0x01): GETINPUTVALUES raw 183 pressed / 1023 released, scaled 1/0
-  in boolean mode (0x20), otherwise scaled = raw.
-- the light sensor (type 0x05 LED on, 0x06 LED off): GETINPUTVALUES raw 0..1023 (more light,
-  fewer counts), scaled 0..100 % in PCTFULLSCALE mode (0x80). GETINPUTVALUES answers whatever the
-  device table (:mod:`nxtsim.sim.devices`) encodes for the port's type and mode.
+- motors: the brick's output module (:mod:`nxtsim.sim.devices.output_module`, the VM's too).
+  SETOUTPUTSTATE sets mode, power, regulation, turn ratio, run state and tacho limit as firmware
+  1.29 does (UPDATE_MODE, UPDATE_SPEED, UPDATE_TACHO_LIMIT; it resets no count); GETOUTPUTSTATE
+  reports the run state and the tacho, block tacho and rotation counts; RESETMOTORPOSITION
+  ``relative=True`` zeroes the block tacho count, ``False`` the rotation count. An output with no
+  motor is a warning in the server log, once.
+- sensors: GETINPUTVALUES answers whatever the device table (:mod:`nxtsim.sim.devices`) encodes
+  for the port's type and mode (touch raw 183 pressed / 1023 released; light and sound raw
+  0..1023, more signal fewer counts, scaled 0..100 % in PCTFULLSCALE). SETINPUTMODE of a type
+  the port's device does not answer is a warning in the server log, once.
 - the ultrasonic sensor (type 0x0B): :mod:`nxtsim.link.emulated_i2c`.
 - GETBATTERYLEVEL (mV), KEEPALIVE (the sleep limit in ms; it restarts the sleep timer: the brick
   switches itself off and drops the link after ``sleep_limit_ms`` of brick time without one; 0:
   never).
-- sound, mailboxes (:attr:`EmulatedNxt.mailboxes`, :mod:`nxtsim.link.mailboxes`), I/O maps
+- sound, mailboxes (:attr:`EmulatedNxt.mailboxes`, :mod:`nxtsim.robot.mailboxes`), I/O maps
   (:mod:`nxtsim.link.iomap`), versions, the brick's name and the other commands firmware 1.29
   answers: :mod:`nxtsim.link.emulator_commands`.
 - files (system commands): :mod:`nxtsim.link.brick_files`. STARTPROGRAM hands the program file to
   ``program_runner(name, rxe, brick_files)`` (a virtual machine), with ``mailboxes=`` the
-  brick's :class:`~nxtsim.link.mailboxes.Mailboxes` if the runner takes that keyword; a
+  brick's :class:`~nxtsim.robot.mailboxes.Mailboxes` if the runner takes that keyword; a
   missing file is 0xC0, as on the brick; without a runner it answers 0xEC NO_ACTIVE_PROGRAM and
   says why in the server log. The runner may return an object with ``stop()`` (called by
   STOPPROGRAM), ``running`` (False once the program ended) and ``screen`` (its LCD, for
@@ -52,9 +52,13 @@ from nxtsim.link.emulated_i2c import I2C_BYTE_MS, US_STRINGS, I2cPort
 from nxtsim.link.faults import FAULT_KINDS, Fault, parse_fault
 from nxtsim.link.iomap import IoMaps, SoundState
 from nxtsim.link.lcp import Status
-from nxtsim.link.mailboxes import Mailboxes
 from nxtsim.link.server import EmulatorServer
 from nxtsim.robot.brick import US_NO_ECHO
+from nxtsim.robot.firmware import UpdateFlag
+from nxtsim.robot.mailboxes import Mailboxes
+from nxtsim.robot.ports import sensor_name
+from nxtsim.sim.devices import mode_note
+from nxtsim.sim.devices.output_module import output_ports
 
 __all__ = [
     "FAULT_KINDS",
@@ -114,7 +118,7 @@ class EmulatedNxt(BrickFacts):
             raise RunError(f"link must be one of {', '.join(LINKS)}, got {link!r}")
         self.link = link
         self.warnings: list[str] = []  # what the brick does not model, said once each
-        self.mailboxes = Mailboxes()  # the program's message queues (nxtsim.link.mailboxes)
+        self.mailboxes = Mailboxes()  # the program's message queues (nxtsim.robot.mailboxes)
         self.sound = SoundState()
         self.brick_name = b"NXT"
         self.bt_address = DEFAULT_BT_ADDRESS
@@ -122,10 +126,8 @@ class EmulatedNxt(BrickFacts):
         self.program_runner = program_runner
         self.program: tuple[str, Any] | None = None  # (name, the runner's handle)
         self.log = log or (lambda text: print(text, file=sys.stderr, flush=True))
-        # per output port: the state SETOUTPUTSTATE last set, and the count offsets
-        self.outputs = {p: lcp.SetOutputState(p, 0, 0, 0, 0, 0, 0) for p in (0, 1, 2)}
-        self._rot_offset = {p: 0 for p in (0, 1, 2)}
-        self._block_offset = {p: 0 for p in (0, 1, 2)}
+        #: the output module (ports A..C), shared with a program the brick runs
+        self.ports = output_ports(self.brick, warn=self.warn_once)
         self._in = {p: (lcp.SensorType.NO_SENSOR, lcp.SensorMode.RAW) for p in range(4)}
         self._i2c = {p: I2cPort(lambda p=p: self._distance(p)) for p in range(4)}
         self._lswrites = 0
@@ -151,7 +153,7 @@ class EmulatedNxt(BrickFacts):
                 if getattr(handle, "running", False) and hasattr(handle, "advance"):
                     handle.advance(delta)  # a running program moves the world with its VM
                 else:
-                    self.brick.wait(delta)
+                    self.ports.advance(delta)
                 self.sim_ms += delta
             limit = self.sleep_limit_ms  # 0: never sleeps, as on the brick
             if limit and self.sim_ms - self.last_keepalive_ms > limit:
@@ -206,19 +208,24 @@ class EmulatedNxt(BrickFacts):
                 self._set_output(p, c)
             return lcp.StatusReply(ok, c.OPCODE)
         if isinstance(c, lcp.GetOutputState):
-            s = self.outputs[c.port]
-            raw = self._raw_count(c.port)
-            block = raw - self._block_offset[c.port]  # since the last movement command
+            p = self.ports.ports[c.port]
+            tacho, block, rotation = self.ports.counts(c.port)
             return lcp.GetOutputStateReply(
-                ok, c.port, s.power, s.mode, s.regulation, s.turn_ratio, s.run_state,
-                s.tacho_limit, block, block, raw - self._rot_offset[c.port],
+                ok, c.port, p.power, p.mode, p.reg_mode, p.turn_ratio, p.state,
+                p.tacho_limit, tacho, block, rotation,
             )  # fmt: skip
         if isinstance(c, lcp.ResetMotorPosition):
-            offsets = self._block_offset if c.relative else self._rot_offset
-            offsets[c.port] = self._raw_count(c.port)
+            flag = UpdateFlag.RESET_BLOCK_COUNT if c.relative else UpdateFlag.RESET_ROTATION_COUNT
+            self.ports.update(c.port, flag)
             return lcp.StatusReply(ok, c.OPCODE)
         if isinstance(c, lcp.SetInputMode):
             self._in[c.port] = (c.sensor_type, c.sensor_mode)
+            if c.sensor_type != lcp.SensorType.NO_SENSOR:
+                note = self.brick.input_device_note(c.port, c.sensor_type)
+                if note:
+                    self.warn_once(f"{sensor_name(c.port)}: {note}")
+            if mode_note(c.sensor_mode):
+                self.warn_once(f"{sensor_name(c.port)}: {mode_note(c.sensor_mode)}")
             return lcp.StatusReply(ok, c.OPCODE)
         if isinstance(c, lcp.GetInputValues):
             return self._input_values(c.port)
@@ -281,34 +288,29 @@ class EmulatedNxt(BrickFacts):
         return int(self._in[port][1])
 
     def reset_tacho_count(self, port: int) -> None:
-        """UPDATERESETCOUNT: the tacho count restarts from 0 (here the block count carries it)."""
-        self._block_offset[port] = self._raw_count(port)
+        """UPDATERESETCOUNT: the tacho count restarts from 0 (the output module's RESET_COUNT)."""
+        self.ports.update(port, UpdateFlag.RESET_COUNT)
 
     # ------------------------------------------------------------------ motors
-    def _raw_count(self, port: int) -> int:
-        try:
-            return int(self.brick.motor_rotation_count(port))
-        except NxtsimError:
-            return 0  # nothing attached: the count stays 0
+    @property
+    def outputs(self) -> dict[int, lcp.SetOutputState]:
+        """Each output port's fields as a SETOUTPUTSTATE would set them now (run state: the
+        port's own)."""
+        return {
+            i: lcp.SetOutputState(
+                i, p.power, p.mode, p.reg_mode, p.turn_ratio, p.state, p.tacho_limit
+            )  # fmt: skip
+            for i, p in enumerate(self.ports.ports)
+        }
 
     def _set_output(self, port: int, c: lcp.SetOutputState) -> None:
-        self.outputs[port] = lcp.SetOutputState(
-            port, c.power, c.mode, c.regulation, c.turn_ratio, c.run_state, c.tacho_limit
-        )
-        # a new movement command restarts the tacho / block count, as on the brick
-        self._block_offset[port] = self._raw_count(port)
-        on = c.mode & lcp.OutputMode.ON and c.run_state != lcp.RunState.IDLE
-        try:
-            if on and c.power > 0:
-                self.brick.on_fwd(port, c.power)
-            elif on and c.power < 0:
-                self.brick.on_rev(port, -c.power)
-            elif c.mode & lcp.OutputMode.BRAKE:
-                self.brick.off(port)
-            else:
-                self.brick.coast(port)
-        except NxtsimError:
-            pass  # nothing attached to this port: the brick drives an empty socket
+        """SETOUTPUTSTATE as the firmware's command module applies it: the fields, then the
+        flags UPDATE_MODE, UPDATE_SPEED and UPDATE_TACHO_LIMIT (no count is reset)."""
+        flags = UpdateFlag.UPDATE_MODE | UpdateFlag.UPDATE_SPEED | UpdateFlag.UPDATE_TACHO_LIMIT
+        self.ports.update(
+            port, flags, mode=c.mode, power=c.power, reg_mode=c.regulation,
+            turn_ratio=c.turn_ratio, run_state=c.run_state, tacho_limit=c.tacho_limit,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ sensors
     def _distance(self, port: int) -> int:
@@ -339,7 +341,7 @@ class EmulatedNxt(BrickFacts):
 
     def _input_values(self, port: int) -> lcp.GetInputValuesReply:
         stype, smode = self._in[port]
-        v = self.sim.world.sensors.input_values(port, stype, smode)  # the device table's encoding
+        v = self.brick.input_values(port, stype, smode)  # the device table's encoding
         return lcp.GetInputValuesReply(
             Status.SUCCESS, port, True, False, stype, smode, v.raw, v.normalized, v.scaled, 0
         )
@@ -365,20 +367,26 @@ def serve(
     out: Any = None,
     runner_factory: Callable[[EmulatedNxt], ProgramRunner] | None = None,
     robot: dict[str, Any] | str | None = None,
+    events: str | None = None,
 ) -> int:
     """``nxtsim serve``: build the Simulation, print ``device: PATH`` (or ``tcp: HOST:PORT``),
     flushed at once, and serve until Ctrl-C or a disconnect fault. Returns the exit status.
 
     ``runner_factory(nxt)`` gives the program runner of the emulated brick ``nxt`` (its
     simulation, lock and clock), for STARTPROGRAM. ``robot`` (a robot file or a table of
-    RobotSpec fields) is the robot behind the brick, the default one when None."""
+    RobotSpec fields) is the robot behind the brick, the default one when None; ``events``
+    (``"5.0:clap,12:shout"``) are sounds at brick seconds that a sound sensor hears."""
     from nxtsim.sim.simulation import Simulation
 
     out = out or sys.stdout
     parsed = [parse_fault(f) for f in faults]
     if place is not None and not all(math.isfinite(v) for v in place):
         raise RunError(f"place must be three finite numbers (x cm, y cm, heading deg), got {place}")
+    from nxtsim.sim.devices.sound import parse_events
+
     sim = Simulation(arena=arena, seed=seed, robot=robot or None)
+    for at_s, kind in parse_events(events):  # sounds the robot's sound sensor hears
+        sim.schedule_sound(at_s, kind)
     if place is not None:
         sim.place_robot(*place)
 

@@ -48,6 +48,8 @@ def _sound(nxt: Any, c: lcp.Command) -> lcp.Reply:
     if isinstance(c, lcp.PlayTone):
         s.freq_hz, s.duration_ms, s.mode, s.until_ms = c.frequency, c.duration, 2, now + c.duration
         s.played.append((now, f"tone {c.frequency} Hz {c.duration} ms"))
+        if hasattr(nxt.brick, "play_tone"):  # a sound sensor on the robot hears it
+            nxt.brick.play_tone(c.frequency, c.duration)
         return _ok(c)
     if isinstance(c, lcp.StopSoundPlayback):
         s.until_ms = 0.0
@@ -72,12 +74,12 @@ def _messages(nxt: Any, c: lcp.Command) -> lcp.Reply:
             return _ok(c, Status.INVALID_QUEUE)
         if not running:
             return _ok(c, Status.NO_ACTIVE_PROGRAM)
-        return _ok(c, nxt.mailboxes.write(c.inbox, data))
+        return _ok(c, nxt.mailboxes.write(c.inbox, data) & 0xFF)  # NXT_STATUS as its byte
     assert isinstance(c, lcp.MessageRead)
     if not running:
         return lcp.MessageReadReply(Status.NO_ACTIVE_PROGRAM, c.local_inbox)
     status, data = nxt.mailboxes.read(c.remote_inbox, c.remove)
-    return lcp.MessageReadReply(status, c.local_inbox, data)
+    return lcp.MessageReadReply(status & 0xFF, c.local_inbox, data)
 
 
 def _bluetooth(nxt: Any, c: lcp.Command) -> lcp.Reply:

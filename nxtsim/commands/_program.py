@@ -10,6 +10,7 @@ from nxtsim.vm.limits import DEFAULT_TIME_LIMIT_S, DEFAULT_WALL_LIMIT_S
 
 __all__ = [
     "add_program_arguments",
+    "program_inputs",
     "program_limits",
     "refuse_program_flags",
     "run_program_command",
@@ -23,6 +24,10 @@ PROGRAM_FLAGS = {
     "max_instructions": "--max-instructions",
     "buttons": "--buttons",
     "instructions_per_s": "--instructions-per-s",
+    "trace": "--trace",
+    "brick_files": "--file",
+    "messages": "--message",
+    "events": "--events",
 }
 
 
@@ -59,11 +64,46 @@ def add_program_arguments(p: argparse.ArgumentParser) -> None:
         "(left, right, enter, exit)",
     )
     g.add_argument(
+        "--events",
+        metavar="SCRIPT",
+        help='sounds a sound sensor hears at brick seconds, e.g. "5.0:clap,12:shout" '
+        "(clap, shout, whistle, talk)",
+    )
+    g.add_argument(
         "--instructions-per-s",
         type=float,
         default=None,
         metavar="N",
         help="the brick's speed for the CPU-time model (default 120000; 1000 to 10^7)",
+    )
+    _add_brick_inputs(g)
+
+
+def _add_brick_inputs(g) -> None:
+    """What the virtual brick gets before the program starts, and how the run is traced."""
+    g.add_argument(
+        "--trace",
+        choices=("bounded", "full"),
+        default=None,
+        help="trace.csv: bounded (default: equal rows coalesced, readings sampled every 50 ms, "
+        "at most 201 rows per brick second) or full (every device access)",
+    )
+    g.add_argument(
+        "--file",
+        dest="brick_files",
+        action="append",
+        default=None,
+        metavar="PATH",
+        help="put the file PATH on the virtual brick before the program starts (repeatable)",
+    )
+    g.add_argument(
+        "--message",
+        dest="messages",
+        action="append",
+        default=None,
+        metavar="BOX:TEXT",
+        help="queue TEXT in mailbox BOX (0-9: the program's inboxes) before it starts "
+        "(repeatable; as a PC's MESSAGEWRITE)",
     )
 
 
@@ -84,8 +124,8 @@ def program_limits(args: argparse.Namespace):
     """The run's Limits and instructions/s from the command line, checked (OptionError names
     the parameter; ``cli_flags`` shows its flag). A program takes no --steps."""
     from nxtsim.errors import RunError
+    from nxtsim.runner.vm_run import Limits, check_instructions_per_s
     from nxtsim.vm.machine import INSTRUCTIONS_PER_S
-    from nxtsim.vm.run import Limits, check_instructions_per_s
 
     if getattr(args, "steps", None) is not None:
         raise RunError(
@@ -101,23 +141,46 @@ def program_limits(args: argparse.Namespace):
     return limits, check_instructions_per_s(ips)
 
 
+def program_inputs(args: argparse.Namespace):
+    """The run's BrickInputs from the command line (--buttons, --file, --message, --trace)."""
+    from nxtsim.runner.vm_inputs import BrickInputs
+
+    return BrickInputs(args.buttons, tuple(args.brick_files or ()), tuple(args.messages or ()),
+                       args.trace or "bounded")  # fmt: skip
+
+
+def sound_script_sim(args: argparse.Namespace):
+    """The Simulation with ``--events`` scheduled (None without them: the run makes its own)."""
+    from nxtsim.sim.devices.sound import parse_events
+
+    events = parse_events(getattr(args, "events", None))
+    if not events:
+        return None
+    import nxtsim
+
+    sim = nxtsim.Simulation(arena=args.arena, seed=args.seed, robot=args.robot)
+    for at_s, kind in events:
+        sim.schedule_sound(at_s, kind)
+    return sim
+
+
 def run_program_command(args: argparse.Namespace) -> int:
     """Run ``args.controller`` (a .rxe/.nxc path) and print what happened."""
-    from nxtsim.vm.run import run_program
+    from nxtsim.runner.vm_run import run_program
 
     limits, ips = program_limits(args)
+    sim = sound_script_sim(args)
     result = run_program(
         args.controller,
         arena=args.arena,
         seed=args.seed,
         out=args.out if args.out else "auto",
-        time_limit_s=limits.time_limit_s,
-        wall_limit_s=limits.wall_limit_s,
-        max_instructions=limits.max_instructions,
-        buttons=args.buttons,
+        limits=limits,
+        inputs=program_inputs(args),
         instructions_per_s=ips,
         robot=args.robot,
         plots=not args.no_plots,
+        sim=sim,
     )
     s = result.summary
     print(
@@ -143,17 +206,15 @@ def run_program_command(args: argparse.Namespace) -> int:
 def view_program_command(args: argparse.Namespace) -> int:
     """``nxtsim view PROG.rxe``: the program live, the LCD beside the arena; its run folder is the
     one ``nxtsim run`` writes (``--out DIR``, else a new folder under runs/)."""
-    from nxtsim.vm.view import view_program
+    from nxtsim.ui.vm_view import view_program
 
     limits, ips = program_limits(args)
     result, frames = view_program(
         args.controller,
         arena=args.arena,
         seed=args.seed,
-        buttons=args.buttons,
-        time_limit_s=limits.time_limit_s,
-        wall_limit_s=limits.wall_limit_s,
-        max_instructions=limits.max_instructions,
+        limits=limits,
+        inputs=program_inputs(args),
         instructions_per_s=ips,
         speed=args.speed,
         size=args.size,
@@ -170,6 +231,8 @@ def view_program_command(args: argparse.Namespace) -> int:
     )
     for name, size in s["files_written"].items():
         print(f"  wrote {name} ({size} bytes)")
+    for w in s["warnings"]:
+        print(f"warning: {w}", file=sys.stderr)
     if result.out is not None:
         print(f"files: {result.out}/ (trace.csv, summary.json, brick/, lcd.png)")
     if args.record:
