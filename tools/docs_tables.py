@@ -17,7 +17,7 @@ The figures: the sweep table of README.md and docs/offline-study.md, the precisi
 docs/offline-study.md, the optimal policies and their Q* of README.md and docs/physics.md, and the
 contact study of README.md and docs/physics.md (the text of each block: ``tools/docs_render.py``).
 The data they were made from goes to ``docs/generated.json``, with the same commands' results on
-a small configuration (:data:`REDUCED`). ``tests/test_docs_tables.py`` checks that every block
+a small configuration (:data:`REDUCED`). ``tests/project/test_docs_tables.py`` checks that every block
 holds what the stored data renders to (a hand edit of a figure fails) and reruns the small
 configuration: when a change to the simulator, a task, the learner or a command changes its
 figures, the test fails until this script is run again, so the docs cannot go stale unnoticed.

@@ -18,7 +18,7 @@ paper's Fig. 1 and section 3.2:
 
 This is the run loop's learner (plain Python: the run loop does not import numba) and the readable
 view of the compiled learner core (:mod:`nxtsim.learning.core`), which the batch and model learners
-run; tests/test_learner_core.py keeps the two equal in every combination of the options.
+run; tests/learning/test_learner_core.py keeps the two equal in every combination of the options.
 
 States and actions are 1-based at this API (s1.., a1.., as the paper numbers them); the tables
 are 0-based Python lists inside (a handful of numbers: plain Python beats numpy per step), shown as
