@@ -25,8 +25,8 @@ def _headless(opts_kw: dict, out: str) -> float:
 def _viewed(opts_kw: dict, out: str) -> tuple[float, int]:
     import pygame
 
+    from nxtsim.controller.registry import load_controller
     from nxtsim.runner.run import RunOptions, run_task
-    from nxtsim.tasks.registry import load_task
     from nxtsim.ui.drawing import WINDOW_SIZE
     from nxtsim.ui.viewer import LiveViewer, build_simulation
 
@@ -35,7 +35,9 @@ def _viewed(opts_kw: dict, out: str) -> tuple[float, int]:
     surface = pygame.display.set_mode(WINDOW_SIZE)
     try:
         sim = build_simulation(opts)
-        viewer = LiveViewer(sim, load_task(opts.controller), surface, speed=math.inf, window=True)
+        viewer = LiveViewer(
+            sim, load_controller(opts.controller), surface, speed=math.inf, window=True
+        )
         result = run_task(opts, sim=sim, on_step=viewer.on_step, plots=False)
     finally:
         pygame.display.quit()

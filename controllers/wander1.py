@@ -8,7 +8,7 @@ Learned policy on the robot (Table 5): s1 -> a4, s2 -> a3, s3 -> a2, s4 -> a2 or
 """
 
 from nxtsim import QLearningController
-from nxtsim.tasks.wander import (
+from nxtsim.controller.wander import (
     LOOP_TIME_MS,
     bumpers,
     encoder_reward,

@@ -14,7 +14,7 @@ in contact costs the loop's time alone (no SensorUS).
 """
 
 from nxtsim import QLearningController
-from nxtsim.tasks.wander import (
+from nxtsim.controller.wander import (
     LOOP_TIME_MS,
     SONAR,
     bumpers,

@@ -11,7 +11,7 @@ the learned policies circle the arena clockwise because the robot drifts right.
 """
 
 from nxtsim import QLearningController
-from nxtsim.tasks.wander import (
+from nxtsim.controller.wander import (
     LEFT_WHEEL,
     LOOP_TIME_MS,
     RIGHT_WHEEL,

@@ -62,16 +62,16 @@ _LAZY = {
     "Arena": "nxtsim.arena.model",
     "Brick": "nxtsim.robot.brick",
     "RobotSpec": "nxtsim.robot.spec",
-    "QLearningController": "nxtsim.tasks.controller",
-    "Controller": "nxtsim.tasks.controller",
+    "QLearningController": "nxtsim.controller.template",
+    "Controller": "nxtsim.controller.template",
 }
 
 if TYPE_CHECKING:  # pragma: no cover
     from nxtsim.arena.model import Arena
+    from nxtsim.controller.template import Controller, QLearningController
     from nxtsim.robot.brick import Brick
     from nxtsim.robot.spec import RobotSpec
     from nxtsim.sim.simulation import SimBrick, Simulation
-    from nxtsim.tasks.controller import Controller, QLearningController
 
 
 def __getattr__(name: str):

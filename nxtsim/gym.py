@@ -1,7 +1,7 @@
 """Gymnasium environments: the paper's tasks ``nxtsim/Wander1-v0``, ``Wander2-v0``, ``Wander3-v0``
 and any task at all as ``nxtsim/Task-v0`` (``task=`` a built-in name, a ``.py`` path or a folder).
 
-Each environment is a task of the registry (:mod:`nxtsim.tasks.registry`) on a fresh :class:`~nxtsim.sim.simulation.Simulation`:
+Each environment is a task of the registry (:mod:`nxtsim.controller.registry`) on a fresh :class:`~nxtsim.sim.simulation.Simulation`:
 an action runs the task's ``execute_action`` for ``STEP_TIME`` ms of simulated time; the
 observation is ``observe_state`` and the reward ``obtain_reward`` (paper 4.3.1, Table 2). Gymnasium
 numbers from 0, the paper from 1: observation ``k`` is state ``s{k+1}``, action ``k`` is ``a{k+1}``.
@@ -39,6 +39,8 @@ except ImportError as exc:  # pragma: no cover - depends on the extra
         "the Gymnasium environments need gymnasium: pip install 'nxtsim[gym]'"
     ) from exc
 
+from nxtsim.controller.registry import PAPER_TASKS, load_controller
+from nxtsim.controller.template import QLearningController
 from nxtsim.errors import ControllerError
 from nxtsim.learning.step import (
     act_and_observe,
@@ -49,8 +51,6 @@ from nxtsim.learning.step import (
 )
 from nxtsim.runner.options import RunOptions
 from nxtsim.runner.setup import build_simulation
-from nxtsim.tasks.controller import QLearningController
-from nxtsim.tasks.registry import PAPER_TASKS, load_task
 
 __all__ = ["NxtTaskEnv", "NxtTaskVectorEnv", "ENV_IDS", "TASK_ENV_ID"]
 
@@ -78,7 +78,7 @@ class NxtTaskEnv(gym.Env):
         robot: dict[str, Any] | None = None,
         render_mode: str | None = None,
     ):
-        cls = load_task(task)
+        cls = load_controller(task)
         if not issubclass(cls, QLearningController):
             raise ControllerError(
                 f"{cls.SOURCE}: {cls.__name__} is not a Q-learning task (it has no states and actions)"
@@ -89,7 +89,7 @@ class NxtTaskEnv(gym.Env):
             raise ValueError(
                 f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
             )
-        self.task_cls = cls
+        self.controller_cls = cls
         self.arena = arena
         self.robot = robot
         self.max_steps = self.options.n_steps(cls)
@@ -103,7 +103,7 @@ class NxtTaskEnv(gym.Env):
         super().reset(seed=seed)
         sim_seed = int(self.np_random.integers(0, 2**31 - 1)) if seed is None else int(seed)
         self.sim = build_simulation(replace(self.options, seed=sim_seed))
-        self.controller = new_task(self.task_cls)
+        self.controller = new_task(self.controller_cls)
         call_task(self.controller, "setup", self.sim.brick)
         self.steps = 0
         self.s = first_state(self.controller, self.sim.brick)

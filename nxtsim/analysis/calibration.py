@@ -113,7 +113,7 @@ def _run_units(jobs: int, progress: bool, label: str) -> Callable:
 
 def _contact_logs(logs: list[RunLog]) -> tuple[list[RunLog], str]:
     """The logs the contact fit can simulate: a shipped task's, the first log's task."""
-    from nxtsim.tasks.controller import QLearningController
+    from nxtsim.controller.template import QLearningController
 
     task = logs[0].task
     if not (isinstance(task, type) and issubclass(task, QLearningController)):

@@ -53,11 +53,11 @@ def drift_variant(robot: dict, variant: str) -> dict:
 def evaluate_policy(args: tuple[str, int, dict, Sequence[int]]) -> float:
     """Reward per step of the greedy ``policy`` (1-based actions) over EVAL_STEPS in ``arena``."""
     arena, seed, robot, policy = args
+    from nxtsim.controller.registry import load_controller
     from nxtsim.learning.step import act_and_observe, call_task, first_state, new_task
     from nxtsim.sim.simulation import Simulation
-    from nxtsim.tasks.registry import load_task
 
-    cls = load_task(TASK)
+    cls = load_controller(TASK)
     sim = Simulation(arena=arena, seed=seed, robot=dict(robot))
     task = new_task(cls)
     call_task(task, "setup", sim.brick)

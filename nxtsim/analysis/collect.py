@@ -15,8 +15,8 @@ import tempfile
 from pathlib import Path
 
 from nxtsim.analysis.model import FrequentistModel
+from nxtsim.controller.registry import PAPER_TASKS, controller_info, find_controller
 from nxtsim.errors import ControllerError
-from nxtsim.tasks.registry import PAPER_TASKS, find_task, task_info
 
 __all__ = ["collect_model"]
 
@@ -25,12 +25,16 @@ def _task_of(summary: dict) -> str | None:
     """The task the model belongs to: the run's own if it declares an expected policy (a built-in
     name or a task file's path, as ``summary.json`` names it), else the one paper task of its size
     (random_walk collects for wander-1)."""
-    own = find_task(summary.get("controller"))
+    own = find_controller(summary.get("controller"))
     if own is not None and own.expected is not None:
         return summary["controller"]
     q = summary.get("q") or []
     sizes = (len(q), len(q[0]) if q else 0)
-    same = [n for n in PAPER_TASKS if (task_info(n).n_states, task_info(n).n_actions) == sizes]
+    same = [
+        n
+        for n in PAPER_TASKS
+        if (controller_info(n).n_states, controller_info(n).n_actions) == sizes
+    ]
     return same[0] if len(same) == 1 else None
 
 
@@ -48,15 +52,15 @@ def collect_model(
     when given; a name not ending in ``.npz`` is refused before the run). Provenance: task,
     controller, arena, steps, seed, counts, source."""
     from nxtsim.atomic import check_output_file, with_filename
+    from nxtsim.controller.registry import load_controller
+    from nxtsim.controller.template import QLearningController
     from nxtsim.errors import ModelError, RunError
     from nxtsim.runner.run import RunOptions, run_task
-    from nxtsim.tasks.controller import QLearningController
-    from nxtsim.tasks.registry import load_task
 
     if out is not None:
         check_output_file(out, "--out", ".npz", ModelError)
 
-    cls = load_task(controller)
+    cls = load_controller(controller)
     if not issubclass(cls, QLearningController):
         raise ControllerError(
             f"{controller}: {cls.__name__} is a reflex controller; nxtsim collect needs a "

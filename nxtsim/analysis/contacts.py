@@ -170,11 +170,11 @@ def contact_study(
     given, replaces each step's program time (calibration gives each step the length the log's
     steps had).
     """
+    from nxtsim.controller.registry import load_controller
+    from nxtsim.controller.template import QLearningController
     from nxtsim.sim.simulation import Simulation, child_rng
-    from nxtsim.tasks.controller import QLearningController
-    from nxtsim.tasks.registry import load_task
 
-    cls = load_task(task)
+    cls = load_controller(task)
     if not issubclass(cls, QLearningController):
         from nxtsim.errors import RunError
 

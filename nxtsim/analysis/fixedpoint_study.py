@@ -329,11 +329,11 @@ def precision_study(
 def memory_study(tasks: Sequence[str] | None = None, long_bytes: int = LONG_BYTES) -> dict:
     """Bytes of each task's tables on the brick with ``long_bytes``-byte cells: Q (S x A), V (S),
     Policy (S), exploration counts (S x A), frequentist counts (S x A x S')."""
-    from nxtsim.tasks.registry import PAPER_TASKS, task_info
+    from nxtsim.controller.registry import PAPER_TASKS, controller_info
 
     rows = []
     for name in tasks or list(PAPER_TASKS):
-        t = task_info(name)
+        t = controller_info(name)
         S, A = t.n_states, t.n_actions
         tables = {
             "Q": S * A * long_bytes,

@@ -209,15 +209,15 @@ class FrequentistModel:
         n_actions: int | None = None,
     ) -> FrequentistModel:
         """A model from a run's ``steps.csv`` (simulator or real brick; columns by name, extra
-        columns ignored). Sizes come from ``task`` (see :mod:`nxtsim.tasks.registry`), from
+        columns ignored). Sizes come from ``task`` (see :mod:`nxtsim.controller.registry`), from
         ``n_states``/``n_actions``, or else from the largest labels seen. A ``summary.json`` beside
         the file supplies arena and seed for the provenance."""
         path = Path(path)
         check_model_sizes(n_states, n_actions)  # before reading anything
         if task is not None:
-            from nxtsim.tasks.registry import task_info
+            from nxtsim.controller.registry import controller_info
 
-            info = task_info(task)
+            info = controller_info(task)
             n_states = n_states or info.n_states
             n_actions = n_actions or info.n_actions
             task = str(task) if Path(str(task)).exists() else info.name  # a task file: its path

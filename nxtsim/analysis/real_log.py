@@ -36,7 +36,7 @@ class RunLog:
     """One run folder's steps, as arrays (one entry per row)."""
 
     folder: Path
-    task: Any  # the task class (a shipped controller, or a RecordedTask)
+    task: Any  # the task class (a shipped controller, or a RecordedController)
     summary: dict[str, Any]
     s: np.ndarray  # state at the step's start (1-based)
     a: np.ndarray  # action (1-based)
@@ -118,8 +118,8 @@ def _summary(folder: Path) -> dict[str, Any]:
 
 def read_run(folder: str | Path, robot: RobotSpec | None = None) -> RunLog:
     """The run in ``folder`` (its steps.csv and summary.json), checked for what calibration needs."""
+    from nxtsim.controller.recorded import controller_of_run
     from nxtsim.files import run_folder_file, short_path
-    from nxtsim.tasks.recorded import task_of_run
 
     folder = Path(folder)
     if not folder.is_dir():
@@ -131,7 +131,7 @@ def read_run(folder: str | Path, robot: RobotSpec | None = None) -> RunLog:
             "and summary.json into its --out folder)"
         )
     summary = _summary(folder)
-    task = task_of_run(summary)
+    task = controller_of_run(summary)
     powers = getattr(task, "WHEEL_POWERS", None)
     if not powers:
         raise CalibrationError(

@@ -56,9 +56,9 @@ def sweep_identity(units: Sequence[dict]) -> dict[str, Any]:
         del ident["model"]  # by content: the same file under another name is the same model
         ident["model_sha256"] = _sha256_file(first["model"])
     if first.get("controller"):
-        from nxtsim.tasks.registry import load_task
+        from nxtsim.controller.registry import load_controller
 
-        ident["controller_sha256"] = _sha256_file(load_task(first["controller"]).SOURCE)
+        ident["controller_sha256"] = _sha256_file(load_controller(first["controller"]).SOURCE)
     if first["kind"] == "physics":
         from nxtsim.arena.model import Arena
 

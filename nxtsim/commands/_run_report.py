@@ -12,11 +12,11 @@ __all__ = ["report_run", "battery_warning"]
 
 def report_run(args: argparse.Namespace, result) -> int:
     """Print what the run did; the command's exit code (0, 3 on a failure, 130 on Ctrl-C)."""
-    from nxtsim.tasks.controller import QLearningController
-    from nxtsim.tasks.registry import load_task
+    from nxtsim.controller.registry import load_controller
+    from nxtsim.controller.template import QLearningController
 
     s = result.summary
-    cls = load_task(s["controller"])
+    cls = load_controller(s["controller"])
     print(
         f"{s['task']} in arena {s['arena']}, seed {s['seed']}: {s['steps']} steps ({s['status']}), "
         f"{result.steps_per_s:,.0f} steps/s"

@@ -13,12 +13,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nxtsim.tasks.controller import QLearningController
-    from nxtsim.tasks.registry import builtin_tasks, load_task
+    from nxtsim.controller.registry import builtin_controllers, load_controller
+    from nxtsim.controller.template import QLearningController
 
     print(f"{'name':<13} {'kind':<10} {'states x actions':<17} {'steps':>6}  description")
-    for name in builtin_tasks():
-        cls = load_task(name)
+    for name in builtin_controllers():
+        cls = load_controller(name)
         if issubclass(cls, QLearningController):
             kind, size = "Q-learning", f"{cls.N_STATES} x {cls.N_ACTIONS}"
         else:

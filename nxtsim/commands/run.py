@@ -210,16 +210,16 @@ def _say_what_resume_runs(run_dir: str) -> None:
     import json
     from pathlib import Path
 
+    from nxtsim.controller.registry import builtin_controllers
     from nxtsim.errors import RunError
     from nxtsim.files import read_run_folder_text
-    from nxtsim.tasks.registry import builtin_tasks
 
     try:
         meta = json.loads(read_run_folder_text(run_dir, "run.json", "run file", RunError) or "")
         controller = str(meta["controller"])
     except (RunError, ValueError, KeyError, TypeError):
         return  # the resume itself says what is wrong with the folder
-    if controller in builtin_tasks():
+    if controller in builtin_controllers():
         print(f"resuming {run_dir}: controller {controller} (shipped with nxtsim)", file=sys.stderr)
     else:
         print(

@@ -32,8 +32,8 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from nxtsim.analysis.model import FrequentistModel, value_iteration
+    from nxtsim.controller.registry import controller_info, find_controller
     from nxtsim.errors import ModelError
-    from nxtsim.tasks.registry import find_task, task_info
 
     if not 0.0 <= args.gamma < 1.0:
         raise ModelError(f"--gamma must be in [0, 1), got {args.gamma}")
@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     model = FrequentistModel.load(args.model)
     sol = value_iteration(model, args.gamma, tie_tol=args.tie_tol)
     task = args.task or model.provenance.get("task")
-    info = task_info(args.task) if args.task else find_task(task)
+    info = controller_info(args.task) if args.task else find_controller(task)
     if info is not None:
         if (info.n_states, info.n_actions) != (model.n_states, model.n_actions):
             raise ModelError(

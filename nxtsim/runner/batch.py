@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from nxtsim.controller.registry import load_controller
+from nxtsim.controller.template import QLearningController
 from nxtsim.errors import RunError
 from nxtsim.learning.batch import BatchLearner
 from nxtsim.learning.step import StepRecord, act_and_observe, call_task, first_state, new_task
@@ -27,8 +29,6 @@ from nxtsim.runner.recording import RecordingBrick, log_tail
 from nxtsim.runner.setup import build_simulation
 from nxtsim.runner.steps_csv import learning_row
 from nxtsim.runner.summary import PolicyTracker, build_summary
-from nxtsim.tasks.controller import QLearningController
-from nxtsim.tasks.registry import load_task
 
 __all__ = ["BatchStep", "BatchRun", "run_batch"]
 
@@ -79,13 +79,13 @@ def run_batch(options: Sequence[RunOptions], on_step: Callable[[BatchStep], None
     here."""
     if not options:
         return []
-    cls = load_task(options[0].controller)
+    cls = load_controller(options[0].controller)
     if not issubclass(cls, QLearningController):
         raise RunError(f"{options[0].controller}: a batch runs learning tasks only")
     from nxtsim.sim.simulation import child_rng
 
     for opts in options:
-        if load_task(opts.controller) is not cls:
+        if load_controller(opts.controller) is not cls:
             raise RunError(f"a batch runs one task: got {opts.controller} beside {cls.NAME}")
         opts.validate(cls)
         if opts.exploit or opts.brick != "sim":

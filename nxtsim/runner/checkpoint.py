@@ -65,14 +65,14 @@ class CheckpointSink:
             save_checkpoint(self.out, step, event.learner)
 
 
-def load_exploit_learner(exploit: str, task_cls: type):
+def load_exploit_learner(exploit: str, controller_cls: type):
     """The learner saved in ``exploit``'s ``checkpoint.json`` (:func:`read_exploit_learner`),
-    checked to fit ``task_cls``; a RunError names the folder and what is wrong with it."""
+    checked to fit ``controller_cls``; a RunError names the folder and what is wrong with it."""
     saved = read_exploit_learner(exploit)
-    sizes = (task_cls.N_STATES, task_cls.N_ACTIONS)
+    sizes = (controller_cls.N_STATES, controller_cls.N_ACTIONS)
     if (saved.n_states, saved.n_actions) != sizes:
         raise RunError(
             f"--exploit {exploit}: that run learned a {saved.n_states} x {saved.n_actions} task, "
-            f"not {task_cls.NAME} ({sizes[0]} x {sizes[1]})"
+            f"not {controller_cls.NAME} ({sizes[0]} x {sizes[1]})"
         )
     return saved

@@ -37,9 +37,9 @@ class HookSink:
 class DebugSink:
     """Shows each update to the ``--debug`` callable (which may raise StopRun)."""
 
-    def __init__(self, debug, task_cls):
-        self.debug, self.task_cls = debug, task_cls
+    def __init__(self, debug, controller_cls):
+        self.debug, self.controller_cls = debug, controller_cls
 
     def on_step(self, event: StepEvent) -> None:
         if event.record is not None and event.record.update is not None:
-            self.debug(event.record.update, event.learner, self.task_cls)
+            self.debug(event.record.update, event.learner, self.controller_cls)

@@ -71,15 +71,15 @@ def write_octave_log(
     return path
 
 
-def write_run_log(out: Path, task_cls, learner, opts, n_steps: int) -> Path:
+def write_run_log(out: Path, controller_cls, learner, opts, n_steps: int) -> Path:
     """The run's ``<task>.log`` in ``out``, named and filled as the NXT program's own data file."""
-    name = (task_cls.NAME or "run").replace("-", "")
+    name = (controller_cls.NAME or "run").replace("-", "")
     params = {
-        "N_STATES": task_cls.N_STATES,
-        "N_ACTIONS": task_cls.N_ACTIONS,
+        "N_STATES": controller_cls.N_STATES,
+        "N_ACTIONS": controller_cls.N_ACTIONS,
         "N_STEPS": n_steps,
-        "STEP_TIME": task_cls.STEP_TIME,
-        "ALPHA": learner.alpha_schedule.to_dict().get("value", opts.alpha or task_cls.ALPHA),
+        "STEP_TIME": controller_cls.STEP_TIME,
+        "ALPHA": learner.alpha_schedule.to_dict().get("value", opts.alpha or controller_cls.ALPHA),
         "GAMMA": learner.gamma,
         "EPSILON": learner.exploration.epsilon,
         "FP": learner.fp,
@@ -89,7 +89,7 @@ def write_run_log(out: Path, task_cls, learner, opts, n_steps: int) -> Path:
     }
     return write_octave_log(
         out / f"{name}.log",
-        name=task_cls.NAME,
+        name=controller_cls.NAME,
         params=params,
         policy=learner.policy,
         v=learner.v,

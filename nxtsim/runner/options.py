@@ -64,14 +64,14 @@ class RunOptions:
         d["start"] = list(self.start) if self.start else None
         return d
 
-    def n_steps(self, task_cls: type) -> int:
+    def n_steps(self, controller_cls: type) -> int:
         """The steps this run makes: ``steps``, or the task's ``N_STEPS``."""
-        return self.steps if self.steps is not None else task_cls.N_STEPS
+        return self.steps if self.steps is not None else controller_cls.N_STEPS
 
-    def validate(self, task_cls: type | None = None) -> RunOptions:
-        """Check every option (against ``task_cls``'s constants when given); returns self."""
+    def validate(self, controller_cls: type | None = None) -> RunOptions:
+        """Check every option (against ``controller_cls``'s constants when given); returns self."""
         self._check_kinds()
-        steps = self.steps if task_cls is None else self.n_steps(task_cls)
+        steps = self.steps if controller_cls is None else self.n_steps(controller_cls)
         if steps is not None and not _positive_int(steps):
             raise OptionError("steps", "must be a positive integer", steps)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
@@ -91,8 +91,8 @@ class RunOptions:
             algorithm=self.algorithm,
             alpha_schedule=self.alpha_schedule,
         )
-        if task_cls is not None and hasattr(task_cls, "N_STATES"):
-            check_learning_parameters(**asdict(learning_parameters(task_cls, self)))
+        if controller_cls is not None and hasattr(controller_cls, "N_STATES"):
+            check_learning_parameters(**asdict(learning_parameters(controller_cls, self)))
         return self
 
     def _check_kinds(self) -> None:
@@ -131,15 +131,15 @@ class LearningParameters:
     alpha_schedule: str
 
 
-def learning_parameters(task_cls: type, opts: RunOptions) -> LearningParameters:
+def learning_parameters(controller_cls: type, opts: RunOptions) -> LearningParameters:
     """Options over class constants (``ALPHA``, ``GAMMA``, ``EPSILON``, ``ALPHA_SCHEDULE``)."""
     return LearningParameters(
-        alpha=task_cls.ALPHA if opts.alpha is None else opts.alpha,
-        gamma=task_cls.GAMMA if opts.gamma is None else opts.gamma,
-        epsilon=task_cls.EPSILON if opts.epsilon is None else opts.epsilon,
+        alpha=controller_cls.ALPHA if opts.alpha is None else opts.alpha,
+        gamma=controller_cls.GAMMA if opts.gamma is None else opts.gamma,
+        epsilon=controller_cls.EPSILON if opts.epsilon is None else opts.epsilon,
         arithmetic=opts.arithmetic,
         algorithm=opts.algorithm,
-        alpha_schedule=opts.alpha_schedule or getattr(task_cls, "ALPHA_SCHEDULE", "constant"),
+        alpha_schedule=opts.alpha_schedule or getattr(controller_cls, "ALPHA_SCHEDULE", "constant"),
     )
 
 

@@ -48,10 +48,10 @@ class RunAlreadyComplete(RunError):
 RUN_FOLDER_FILES = ("run.json", "steps.csv", "checkpoint.json", "summary.json", "timing.json")
 
 
-def check_run_folder(out: Path, task_cls) -> None:
+def check_run_folder(out: Path, controller_cls) -> None:
     """Refuse a run folder one of whose files is a symbolic link (a resume would write through
     it, over a file outside the folder), a folder, a device or a pipe."""
-    log = f"{(getattr(task_cls, 'NAME', None) or 'run').replace('-', '')}.log"
+    log = f"{(getattr(controller_cls, 'NAME', None) or 'run').replace('-', '')}.log"
     for name in (*RUN_FOLDER_FILES, log):
         run_folder_file(out, name, RunError)
 
@@ -180,17 +180,17 @@ def learner_from_checkpoint(d, path: Path):
         raise RunError(f"{short_path(path)}: field 'learner': {exc}") from None
 
 
-def _learner_from(d, path: Path, task_cls, opts):
+def _learner_from(d, path: Path, controller_cls, opts):
     if not isinstance(d, dict) or not d:
         raise RunError(
             f"{short_path(path)}: field 'learner' holds no learner ({str(d)[:40]}): resume refused"
         )
     learner = learner_from_checkpoint(d, path)
-    want = (task_cls.N_STATES, task_cls.N_ACTIONS)
+    want = (controller_cls.N_STATES, controller_cls.N_ACTIONS)
     if (learner.n_states, learner.n_actions) != want:
         raise RunError(
             f"{path}: the checkpoint's learner is {learner.n_states} x {learner.n_actions}, but "
-            f"{task_cls.NAME} has {want[0]} states x {want[1]} actions: it is another task's"
+            f"{controller_cls.NAME} has {want[0]} states x {want[1]} actions: it is another task's"
         )
     if not opts.exploit:
         for name, saved, run in (
@@ -203,7 +203,7 @@ def _learner_from(d, path: Path, task_cls, opts):
     return learner
 
 
-def checked_checkpoint(out: Path, task_cls, opts, n_logged: int):
+def checked_checkpoint(out: Path, controller_cls, opts, n_logged: int):
     """(step, learner) of a real brick's checkpoint, checked against the task and the log;
     (0, None) when there is none yet. The learner is None for a reflex task."""
     path = out / "checkpoint.json"
@@ -224,9 +224,9 @@ def checked_checkpoint(out: Path, task_cls, opts, n_logged: int):
             f"{path}: the checkpoint is at step {step}, but steps.csv holds only {n_logged} "
             "steps: the log was shortened or belongs to another run; resume refused"
         )
-    if step == 0 or not hasattr(task_cls, "N_STATES"):
+    if step == 0 or not hasattr(controller_cls, "N_STATES"):
         return step, None
-    return step, _learner_from(ck.get("learner"), path, task_cls, opts)
+    return step, _learner_from(ck.get("learner"), path, controller_cls, opts)
 
 
 def learn_from_logged_steps(learner, rows: list[str], columns: list[str], learn: bool) -> None:

@@ -1,7 +1,7 @@
 """A run: a task on a Brick, logged step by step, checkpointed, resumable.
 
-For a :class:`~nxtsim.tasks.controller.QLearningController` each step is paper Fig. 1
-(:func:`nxtsim.learning.step.learning_step`); a reflex :class:`~nxtsim.tasks.controller.Controller`
+For a :class:`~nxtsim.controller.template.QLearningController` each step is paper Fig. 1
+(:func:`nxtsim.learning.step.learning_step`); a reflex :class:`~nxtsim.controller.template.Controller`
 gets one ``control`` call per step. :func:`run_task` puts the pieces together: the options
 (:mod:`~nxtsim.runner.options`), the brick or Simulation (:mod:`~nxtsim.runner.setup`), the loop
 (:mod:`~nxtsim.runner.loop`) and its sinks, one module each: ``steps.csv``
@@ -32,6 +32,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from nxtsim.controller.registry import load_controller
+from nxtsim.controller.template import QLearningController
 from nxtsim.errors import ControllerError, LinkError, RunError
 from nxtsim.learning.step import call_task, new_task
 from nxtsim.robot.ports import OUT_BC
@@ -66,8 +68,6 @@ from nxtsim.runner.summary import (
     match_flags_from_log,
     policy_changes_from_log,
 )
-from nxtsim.tasks.controller import QLearningController
-from nxtsim.tasks.registry import load_task
 
 __all__ = [
     "RunOptions",
@@ -101,7 +101,7 @@ def run_task(
     the run in that folder (the only keyword then allowed is ``steps``, which extends it); a run
     that has made all its steps raises :class:`~nxtsim.runner.resume.RunAlreadyComplete`. ``brick``/``sim`` pass an already built Brick or Simulation (the viewer
     does); ``on_step(info)`` is called after every step with a dict of what happened (the viewer
-    draws from it) and may raise :class:`StopRun`. ``debug(update, learner, task_cls)`` is shown
+    draws from it) and may raise :class:`StopRun`. ``debug(update, learner, controller_cls)`` is shown
     each update (``--debug``); it may raise :class:`StopRun` too. Ctrl-C or SIGTERM stop the run
     (:class:`~nxtsim.runner.loop.StopOnSignal`); a second one raises KeyboardInterrupt, or with
     ``exit_at_once`` (the command line) ends the process at once. ``plots="worker"`` draws the
@@ -133,7 +133,7 @@ class _Run:
 
         self.opts, self.resuming, self.write_files = opts, resuming, write_files
         self.steps_given = steps_given
-        self.cls = load_task(opts.controller)
+        self.cls = load_controller(opts.controller)
         self.learning = issubclass(self.cls, QLearningController)
         try:
             opts.validate(self.cls)  # every option is checked before anything is opened or written

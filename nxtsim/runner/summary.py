@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from nxtsim.arena.floor import LINE_NEAR_CM, near_markings_fraction
+from nxtsim.controller.recorded import recorded_controller_fields
 from nxtsim.learning.policy import (
     action_label,
     learned_at_step,
@@ -23,7 +24,6 @@ from nxtsim.learning.policy import (
     state_label,
 )
 from nxtsim.runner.steps_csv import parse_policy, policy_text, read_columns
-from nxtsim.tasks.recorded import recorded_task_fields
 
 __all__ = [
     "PolicyTracker",
@@ -138,7 +138,8 @@ def _run_facts(task_cls, opts, arena_name: str, steps_done: int, n_steps: int, s
         "status": status,
         "brick": opts.brick,
         "physics": _physics(opts),
-        **recorded_task_fields(task_cls),  # what replay and calibrate read instead of the code
+        # what replay and calibrate read instead of the code
+        **recorded_controller_fields(task_cls),
     }
 
 

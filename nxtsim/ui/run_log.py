@@ -26,7 +26,7 @@ class RunLog:
     path: Path
     arena: Arena
     spec: RobotSpec
-    controller_cls: Any  # the shipped controller class, or a RecordedTask
+    controller_cls: Any  # the shipped controller class, or a RecordedController
     rows: list[dict[str, Any]]
     q: list[np.ndarray] | None = None  # Q after each step, rebuilt from the log (None: unknown)
     title: str = ""
@@ -52,9 +52,9 @@ class RunLog:
             ) from None
         robot = meta.get("robot") or {}
         spec = RobotSpec.from_dict({**the_arena.robot, **robot}, source=f"{run_dir} robot")
-        from nxtsim.tasks.recorded import task_of_run
+        from nxtsim.controller.recorded import controller_of_run
 
-        controller_cls = task_of_run(meta)  # never imports the code of a run folder
+        controller_cls = controller_of_run(meta)  # never imports the code of a run folder
         rows = read_log_rows(csv_path, _sizes(controller_cls))
         if not rows:
             raise RunError(f"{csv_path}: the log has no steps")
@@ -108,10 +108,10 @@ def _sizes(cls: Any) -> LogSizes:
 def _rebuild_q(log: RunLog, meta: dict) -> list[np.ndarray] | None:
     """Q after every step, by feeding the logged (s, a, r, s') to a fresh learner of the run."""
     cls = log.controller_cls
-    from nxtsim.tasks.controller import QLearningController
+    from nxtsim.controller.template import QLearningController
 
     if not isinstance(cls, type) or not issubclass(cls, QLearningController):
-        return None  # a RecordedTask: no code to rebuild Q with, the panel shows the policy
+        return None  # a RecordedController: no code to rebuild Q with, the panel shows the policy
     if log.rows[0]["s_i"] is None:
         return None
     from nxtsim.runner.run import RunOptions, make_learner

@@ -387,8 +387,8 @@ def view_run(
     ``window`` None opens a window unless only recording was asked for without a display; with
     ``window=False`` everything is drawn off-screen (``record`` then keeps the pictures).
     """
+    from nxtsim.controller.registry import load_controller
     from nxtsim.runner.run import resume_options, run_task
-    from nxtsim.tasks.registry import load_task
 
     if resume is not None:
         opts = resume_options(resume)
@@ -397,7 +397,7 @@ def view_run(
             "nxtsim view draws the simulation: --brick must be sim; watch a real brick's run "
             "afterwards with nxtsim replay RUN_DIR"
         )
-    cls = load_task(opts.controller)
+    cls = load_controller(opts.controller)
     recorder = Recorder(record, width=record_width) if record else None
     if window is None:
         window = not (recorder is not None and not display_available())

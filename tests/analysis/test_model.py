@@ -10,8 +10,8 @@ import pytest
 from nxtsim.analysis.examples import illustrative_wander1_model, random_model
 from nxtsim.analysis.model import FrequentistModel, policy_values, regret, value_iteration
 from nxtsim.cli import main
+from nxtsim.controller.registry import controller_info
 from nxtsim.errors import ControllerError, ModelError
-from nxtsim.tasks.registry import task_info
 
 HEADER = (
     "step,time_ms,s,a,sp,reward,strategy,alpha,q_sa,policy,enc_left,enc_right,sensor_S1,"
@@ -122,7 +122,7 @@ def test_value_iteration_on_a_two_state_chain_by_hand():
 def test_illustrative_model_gives_table5_and_regret():
     m = illustrative_wander1_model()
     sol = value_iteration(m, 0.9)
-    assert sol.policy_sets == task_info("wander-1").expected
+    assert sol.policy_sets == controller_info("wander-1").expected
     assert regret(m, sol.greedy, 0.9, sol) == pytest.approx(0.0, abs=1e-9)
     bad = np.array([[1, 1, 1, 1], [4, 2, 3, 4]])
     rg = regret(m, bad, 0.9, sol)
@@ -180,4 +180,4 @@ def test_collected_wander1_model_solves_to_table5(tmp_path):
 
     model, _ = collect_model("random_walk", arena="A", steps=20000, seed=0)
     sol = value_iteration(model, 0.9)
-    assert sol.policy_sets == task_info("wander-1").expected
+    assert sol.policy_sets == controller_info("wander-1").expected

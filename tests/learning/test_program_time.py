@@ -5,10 +5,10 @@ import csv
 
 import pytest
 
+from nxtsim.controller.registry import load_controller
+from nxtsim.controller.template import QLearningController
 from nxtsim.robot.spec import RobotSpec
 from nxtsim.runner.run import RunOptions, run_task
-from nxtsim.tasks.controller import QLearningController
-from nxtsim.tasks.registry import load_task
 
 #: the states whose observation read the sonar (wander-2 reads it only with no bumper pressed)
 SONAR_READ = {"wander-1": set(), "wander-2": {"s1", "s5"}, "wander-3": None}  # None: every step
@@ -20,7 +20,7 @@ def test_the_template_defaults_to_no_program_time():
 
 @pytest.mark.parametrize("task", ["wander-1", "wander-2", "wander-3"])
 def test_a_step_lasts_step_time_plus_program_time_plus_its_reads(task, tmp_path):
-    cls = load_task(task)
+    cls = load_controller(task)
     assert 5 <= cls.PROGRAM_TIME_MS <= 20  # display, tone and update: the sonar is charged per read
     read_ms = RobotSpec().sonar_read_ms
     assert 15 <= read_ms <= 30  # NXC's SensorUS alone costs 15-30 ms of brick time

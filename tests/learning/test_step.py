@@ -8,11 +8,11 @@ import pytest
 from nxtsim import Simulation
 from nxtsim.analysis.examples import random_model
 from nxtsim.analysis.vectorised import learner_streams, run_vectorised
+from nxtsim.controller.registry import load_controller
 from nxtsim.errors import ControllerError
 from nxtsim.learning.qlearning import Learner
 from nxtsim.learning.step import first_state, learning_step
 from nxtsim.learning.streams import word_uniform
-from nxtsim.tasks.registry import load_task
 
 
 class ModelWorld:
@@ -86,7 +86,7 @@ def test_vectorised_learner_equals_the_step_function_row_by_row(kw):
 
 
 def test_program_time_is_waited_after_observing():
-    base = load_task("wander-1")
+    base = load_controller("wander-1")
     slow = type(
         "SlowWander", (base,), {"PROGRAM_TIME_MS": base.PROGRAM_TIME_MS + 40, "NAME": "slow"}
     )

@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from nxtsim.cli import main
+from nxtsim.controller.registry import load_controller
 from nxtsim.errors import OptionError
 from nxtsim.runner.options import RunOptions, make_learner
-from nxtsim.tasks.registry import load_task
 
 
 @pytest.mark.parametrize(
@@ -23,7 +23,7 @@ from nxtsim.tasks.registry import load_task
 def test_bad_option_names_parameter_then_flag(field, value, parameter, flag, tmp_path, capsys):
     opts = RunOptions(**{field: value})
     with pytest.raises(OptionError) as info:
-        opts.validate(load_task("wander-1"))
+        opts.validate(load_controller("wander-1"))
     assert info.value.parameter == parameter
     assert str(info.value).startswith(f"{parameter} ") and "--" not in str(info.value)
     argv = {"epsilon": ["--epsilon", "1.5"], "gamma": ["--gamma", "1.0"], "steps": ["--steps", "0"],
@@ -37,7 +37,7 @@ def test_bad_option_names_parameter_then_flag(field, value, parameter, flag, tmp
 
 
 def test_every_alpha_schedule_builds_a_learner():
-    cls = load_task("wander-1")
+    cls = load_controller("wander-1")
     kinds = {
         make_learner(cls, RunOptions(alpha_schedule=k), None).alpha_schedule.kind
         for k in ("constant", "inverse-visits", "decreasing")

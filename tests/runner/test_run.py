@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from helpers import cli
 
+from nxtsim.controller.registry import load_controller
 from nxtsim.errors import ControllerError
 from nxtsim.runner.octave_log import read_octave_log
 from nxtsim.runner.run import STEP_COLUMNS, RunOptions, run_task
-from nxtsim.tasks.registry import load_task
 
 
 def run(tmp_path, name, **kw):
@@ -320,7 +320,7 @@ def test_policy_reached_and_learned_steps_agree_with_the_log(tmp_path):
     from nxtsim.learning.policy import policy_matches
     from nxtsim.runner.steps_csv import parse_policy, read_columns
 
-    expected = load_task("wander-1").EXPECTED_POLICY
+    expected = load_controller("wander-1").EXPECTED_POLICY
     reached = []
     for seed in range(6):  # runs that reach Table 5 and runs that do not: both must agree
         out = tmp_path / f"w1-{seed}"

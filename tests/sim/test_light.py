@@ -13,11 +13,11 @@ from helpers import cli
 import nxtsim
 from nxtsim import S1, S2, S4
 from nxtsim.arena.model import Arena
+from nxtsim.controller.registry import load_controller
 from nxtsim.errors import ArenaError, PortError, RobotConfigError
 from nxtsim.runner.run import RunOptions, run_task
 from nxtsim.sim.devices import device_marks
 from nxtsim.sim.devices.light import percent_of_raw, raw_of_percent
-from nxtsim.tasks.registry import load_task
 from nxtsim.ui.drawing import COLORS, marking_color
 from nxtsim.ui.viewer import LiveViewer, build_simulation
 
@@ -195,7 +195,7 @@ def test_viewer_draws_the_markings():
     opts = RunOptions(controller="line_follow", arena="D", steps=1)
     sim = build_simulation(opts)
     surf = pygame.Surface((1200, 720))
-    viewer = LiveViewer(sim, load_task("line_follow"), surf)
+    viewer = LiveViewer(sim, load_controller("line_follow"), surf)
     viewer.render()
     tape = marking_color(0.05)
     tf = viewer.tf

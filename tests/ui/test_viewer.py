@@ -14,9 +14,9 @@ import pytest
 
 from nxtsim import OUT_BC
 from nxtsim.arena.model import Arena
+from nxtsim.controller.registry import load_controller
 from nxtsim.errors import DisplayError
 from nxtsim.runner.run import RunOptions, run_task
-from nxtsim.tasks.registry import load_task
 from nxtsim.ui.drawing import COLORS, SPEEDS, bumper_polylines
 from nxtsim.ui.replay import ReplayViewer, RunLog
 from nxtsim.ui.viewer import LiveViewer, Recorder, build_simulation, open_window, view_run
@@ -91,7 +91,7 @@ def test_screenshot_of_a_run(arena, controller, tmp_path):
     opts = RunOptions(controller=controller, arena=arena, steps=120, seed=3)
     sim = build_simulation(opts)
     surf = pygame.Surface(SIZE)
-    viewer = LiveViewer(sim, load_task(controller), surf, speed=math.inf)
+    viewer = LiveViewer(sim, load_controller(controller), surf, speed=math.inf)
     result = run_task(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
     assert result.status == "complete"
     viewer.render()
@@ -110,7 +110,7 @@ def test_bumper_lit_exactly_when_pressed(heading):
     opts = RunOptions(controller="wander-1", arena="A", steps=1)
     sim = build_simulation(opts)
     surf = pygame.Surface(SIZE)
-    viewer = LiveViewer(sim, load_task("wander-1"), surf)
+    viewer = LiveViewer(sim, load_controller("wander-1"), surf)
     _drive_into_wall(sim, heading)
     left, right = sim.world.bumpers()
     assert left or right  # it reached the wall
@@ -150,7 +150,7 @@ def test_viewer_writes_the_headless_files(tmp_path):
     script = Script([_key(pygame.K_SPACE)], [_key(pygame.K_n)], [_key(pygame.K_SPACE)])
     viewer = LiveViewer(
         sim,
-        load_task("wander-1"),
+        load_controller("wander-1"),
         pygame.Surface(SIZE),
         speed=math.inf,
         events=script,
@@ -182,7 +182,7 @@ def test_single_step_pauses_after_each_step(tmp_path):
     )
     viewer = Spy(
         sim,
-        load_task("wander-1"),
+        load_controller("wander-1"),
         pygame.Surface(SIZE),
         events=script,
         sleep=lambda s: None,
@@ -198,7 +198,7 @@ def test_save_and_stop_keeps_the_checkpoint(tmp_path):
     sim = build_simulation(opts)
     viewer = LiveViewer(
         sim,
-        load_task("wander-2"),
+        load_controller("wander-2"),
         pygame.Surface(SIZE),
         events=Script([], [_key(pygame.K_RIGHT)]),
         speed=math.inf,
@@ -215,7 +215,7 @@ def test_exploit_button_switches_off_exploration():
     strategies = []
     viewer = LiveViewer(
         sim,
-        load_task("wander-1"),
+        load_controller("wander-1"),
         pygame.Surface(SIZE),
         events=Script([_key(pygame.K_e)]),
         speed=math.inf,
@@ -236,7 +236,7 @@ def test_keys_speed_help_and_trail():
     opts = RunOptions(controller="bumper_demo", arena="A", steps=5)
     sim = build_simulation(opts)
     surf = pygame.Surface(SIZE)
-    viewer = LiveViewer(sim, load_task("bumper_demo"), surf, speed=1)
+    viewer = LiveViewer(sim, load_controller("bumper_demo"), surf, speed=1)
     assert viewer.speed == 1
     viewer.handle_event(_key(pygame.K_EQUALS, "+"))
     assert viewer.speed == SPEEDS[1]
@@ -263,7 +263,7 @@ def test_reflex_controller_and_real_time_pacing():
     now = [0.0]
     viewer = LiveViewer(
         sim,
-        load_task("bumper_demo"),
+        load_controller("bumper_demo"),
         pygame.Surface(SIZE),
         speed=25,
         clock=lambda: now[0],
@@ -384,7 +384,7 @@ def test_window_path_under_the_dummy_driver():
         opts = RunOptions(controller="wander-1", arena="A", steps=20, seed=0)
         sim = build_simulation(opts)
         viewer = LiveViewer(
-            sim, load_task("wander-1"), surface, speed=math.inf, window=True, max_fps=1e9
+            sim, load_controller("wander-1"), surface, speed=math.inf, window=True, max_fps=1e9
         )
         run_task(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
         assert viewer.frames >= 20
@@ -439,7 +439,7 @@ def test_after_the_run_s_closes_and_a_step_key_says_the_run_is_over():
         opts = RunOptions(controller="wander-1", arena="A", steps=5, seed=0)
         sim = build_simulation(opts)
         viewer = LiveViewer(
-            sim, load_task("wander-1"), surface, speed=math.inf, window=True, max_fps=1e9
+            sim, load_controller("wander-1"), surface, speed=math.inf, window=True, max_fps=1e9
         )
         run_task(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
         texts = []

@@ -78,14 +78,14 @@ class Editor(EditorView, ToolEvents, ArenaEdit):
         speed: float = 10.0,
     ):
         """Run ``controller`` on the arena as it is now (no files written); returns the RunResult."""
+        from nxtsim.controller.registry import load_controller
         from nxtsim.runner.run import RunOptions, run_task
         from nxtsim.sim.simulation import Simulation
-        from nxtsim.tasks.registry import load_task
         from nxtsim.ui.viewer import LiveViewer
 
         arena = copy.deepcopy(self.arena)
         sim = Simulation(arena, seed=seed)
-        cls = load_task(controller)
+        cls = load_controller(controller)
         viewer = LiveViewer(sim, cls, self.surface, speed=speed, window=window, n_steps=steps)
         opts = RunOptions(controller=controller, arena=arena.name, steps=steps, seed=seed)
         result = run_task(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)

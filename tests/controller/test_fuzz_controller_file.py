@@ -21,8 +21,8 @@ import pytest
 from helpers import cli
 
 from nxtsim.cli import main
+from nxtsim.controller.registry import load_controller
 from nxtsim.errors import ControllerError
-from nxtsim.tasks.registry import load_task
 
 HEADER = """\
 import time
@@ -140,7 +140,7 @@ def test_a_bad_constant_is_refused_when_the_task_is_loaded(tmp_path, capsys, cas
     path = write_task(tmp_path, constants)
     start = time.perf_counter()
     with pytest.raises(ControllerError) as info:
-        load_task(path)
+        load_controller(path)
     assert time.perf_counter() - start < 2
     for fragment in [str(path), *fragments]:
         assert fragment in str(info.value), (fragment, str(info.value))
@@ -161,7 +161,7 @@ GOOD_CONSTANTS = {
 @pytest.mark.parametrize("case", sorted(GOOD_CONSTANTS))
 def test_the_allowed_forms_of_the_constants_load(tmp_path, case):
     path = write_task(tmp_path, GOOD_CONSTANTS[case])
-    assert load_task(path).__name__ == "Fuzzed"
+    assert load_controller(path).__name__ == "Fuzzed"
 
 
 # ------------------------------------------------------------------ what the methods return

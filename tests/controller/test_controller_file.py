@@ -11,14 +11,14 @@ from gymnasium.utils.env_checker import check_env
 
 import nxtsim.gym  # noqa: F401 - registers the environments
 from nxtsim.cli import main
+from nxtsim.controller.registry import controller_info, load_controller
 from nxtsim.errors import ControllerError
-from nxtsim.tasks.registry import load_task, task_info
 
 WANDER4 = '''
 """wander-4: wander-2's states with the sonar split into near, medium and far (6 x 4)."""
 
 from nxtsim import QLearningController
-from nxtsim.tasks.wander import SONAR, bumpers, encoder_reward, start_step, turn_or_go
+from nxtsim.controller.wander import SONAR, bumpers, encoder_reward, start_step, turn_or_go
 
 SPEED = 50  # % power
 NEAR_CM = 25  # sonar distance of the near state (cm)
@@ -63,7 +63,7 @@ def wander4(tmp_path):
 
 def test_wander4_runs_everywhere(wander4, tmp_path, capsys):
     path = str(wander4)
-    info = task_info(path)
+    info = controller_info(path)
     assert (info.name, info.n_states, info.n_actions) == ("wander4", 6, 4)
 
     run_dir = tmp_path / "run"
@@ -106,13 +106,13 @@ def test_loading_a_task_changes_no_class_and_keeps_sys_path(wander4):
     import sys
 
     before = list(sys.path)
-    cls = load_task(wander4)
+    cls = load_controller(wander4)
     assert cls.SOURCE == str(wander4) and cls.NAME == "wander4" and sys.path == before
     snapshot = dict(vars(cls))
-    assert load_task(str(wander4)) is cls and dict(vars(cls)) == snapshot  # imported once
+    assert load_controller(str(wander4)) is cls and dict(vars(cls)) == snapshot  # imported once
     derived = type("Derived", (cls,), {"N_STEPS": 10})
     snapshot = dict(vars(derived))
-    assert load_task(derived) is derived and dict(vars(derived)) == snapshot
+    assert load_controller(derived) is derived and dict(vars(derived)) == snapshot
 
 
 def test_a_task_folder_imports_its_neighbours(tmp_path):
@@ -129,7 +129,7 @@ def test_a_task_folder_imports_its_neighbours(tmp_path):
             N_ACTIONS = 2
     """)
     )
-    cls = load_task(pkg)
+    cls = load_controller(pkg)
     assert (cls.NAME, cls.N_STATES) == ("mytask", 3)
     with pytest.raises(ControllerError, match="unknown task 'nowhere.py'"):
-        load_task("nowhere.py")
+        load_controller("nowhere.py")

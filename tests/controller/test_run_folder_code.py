@@ -8,8 +8,8 @@ import shutil
 import pytest
 from helpers import cli
 
+from nxtsim.controller.recorded import RecordedController, controller_of_run
 from nxtsim.runner.run import RunOptions, run_task
-from nxtsim.tasks.recorded import RecordedTask, task_of_run
 from nxtsim.ui.replay import RunLog
 
 MARKER = "ran.txt"
@@ -18,10 +18,10 @@ MARKER = "ran.txt"
 @pytest.fixture(scope="module")
 def student_run(tmp_path_factory):
     """A run of a user's controller (a copy of wander-1 that leaves a file when imported)."""
-    from nxtsim.tasks.registry import builtin_tasks
+    from nxtsim.controller.registry import builtin_controllers
 
     d = tmp_path_factory.mktemp("student")
-    shipped = builtin_tasks()["wander-1"]
+    shipped = builtin_controllers()["wander-1"]
     code = shipped.read_text()
     src = d / "my_wander.py"
     src.write_text(
@@ -41,7 +41,7 @@ def test_replay_reads_names_and_policy_without_importing_the_controller(student_
     src, out = student_run
     log = RunLog.load(out)
     assert not (src.parent / MARKER).exists()
-    assert isinstance(log.controller_cls, RecordedTask)
+    assert isinstance(log.controller_cls, RecordedController)
     assert log.controller_cls.ACTION_NAMES == ("stop", "left-turn", "right-turn", "move forward")
     assert log.controller_cls.EXPECTED_POLICY[0] == frozenset({4})
     proc = cli("replay", str(out), "--record", str(tmp_path / "r.png"), "--no-window")
@@ -60,9 +60,9 @@ def test_calibrate_reads_the_wheel_powers_from_the_summary(student_run, tmp_path
 
 
 def test_shipped_controllers_are_still_loaded_by_name(student_run, tmp_path):
-    from nxtsim.tasks.registry import load_task
+    from nxtsim.controller.registry import load_controller
 
-    assert task_of_run({"controller": "wander-2"}) is load_task("wander-2")
+    assert controller_of_run({"controller": "wander-2"}) is load_controller("wander-2")
     _, out = student_run
     moved = tmp_path / "moved"
     shutil.copytree(out, moved)
