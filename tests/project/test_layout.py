@@ -12,14 +12,17 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = ROOT / "nxtsim"
 #: the layers of docs/design.md, lowest first; a layer may import itself and the ones before it
-LAYERS = ["errors", "files", "atomic", "robot", "arena", "sim", "vm", "link", "learning", "tasks", "runner",
+LAYERS = ["errors", "files", "atomic", "robot", "arena", "sim", "vm", "link", "learning", "controller", "runner",
           "analysis", "ui", "gym", "commands", "cli"]  # fmt: skip
 TOP = {"__init__", "__main__", "controllers", "arenas", "benchmarks"}  # the entry points and data
+#: deprecated alias packages (one release) and the layer they stand for
+ALIASES = {"tasks": "controller"}
 
 
 def _layer(path: Path) -> str:
     parts = path.relative_to(PACKAGE).parts
-    return parts[0] if len(parts) > 1 else parts[0].removesuffix(".py")
+    layer = parts[0] if len(parts) > 1 else parts[0].removesuffix(".py")
+    return ALIASES.get(layer, layer)
 
 
 def _top_level_names() -> dict[str, str]:
@@ -64,7 +67,9 @@ def _imported_layers(path: Path) -> set[str]:
             imports_top |= any(a.name == "nxtsim" and a.asname is None for a in node.names)
         if isinstance(node, ast.ImportFrom) and node.module == "nxtsim":
             found |= {_layer_of_top_name(a.name) for a in node.names}
-        found |= {n.split(".")[1] for n in names if n.startswith("nxtsim.")}
+        found |= {
+            ALIASES.get(n.split(".")[1], n.split(".")[1]) for n in names if n.startswith("nxtsim.")
+        }
     if imports_top:
         found |= {
             _layer_of_top_name(node.attr)
@@ -98,8 +103,33 @@ def test_top_level_imports_count_as_the_layer_they_reach(tmp_path):
         "import nxtsim\nfrom nxtsim import commands, Simulation\n"
         "x = nxtsim.QLearningController\ny = nxtsim.__version__\n"
     )
-    assert _imported_layers(module) == {"commands", "sim", "tasks"}
+    assert _imported_layers(module) == {"commands", "sim", "controller"}
     assert _layer_of_top_name("OUT_BC") == "robot"
+
+
+def _imported_modules(path: Path) -> set[str]:
+    """The module names ``path`` imports (``from nxtsim import tasks`` gives ``nxtsim.tasks``)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            found |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+    return found
+
+
+def test_nothing_shipped_imports_the_deprecated_alias_package():
+    """``nxtsim.tasks`` is for old user code only: no module of nxtsim, no shipped controller,
+    benchmark or tool imports it (so a run never loads it, nor its warning)."""
+    users = [
+        f"{path.relative_to(ROOT)} imports {name}"
+        for folder in ("nxtsim", "controllers", "benchmarks", "tools")
+        for path in sorted((ROOT / folder).rglob("*.py"))
+        if not path.is_relative_to(PACKAGE / "tasks")
+        for name in _imported_modules(path)
+        if name == "nxtsim.tasks" or name.startswith("nxtsim.tasks.")
+    ]
+    assert not users, users
 
 
 def test_no_module_imports_relatively():
