@@ -21,7 +21,7 @@ MAX_TURN = 25  # % power: the steering is capped here
 class LineFollow(Controller):
     NAME = "line_follow"
     DESCRIPTION = "reflex: follow the edge of a tape line with the light sensor on S1"
-    STEP_TIME = 100  # ms: the line needs quicker corrections than the wander tasks' 250 ms
+    STEP_TIME = 100  # ms: the line needs quicker corrections than the wander controllers' 250 ms
     N_STEPS = 600
 
     def control(self, brick, step):

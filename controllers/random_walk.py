@@ -2,7 +2,7 @@
 
 For the off-line model (paper 4.3.2): "at each step an action was selected according to a
 discrete uniform distribution", and the counts of (s, a, s') were logged. Use it with
-``nxtsim collect`` or ``nxtsim run random_walk``; any task runs the same way with ``--epsilon 1``.
+``nxtsim collect`` or ``nxtsim run random_walk``; any controller runs the same way with ``--epsilon 1``.
 """
 
 from nxtsim.controllers.wander1 import Wander1

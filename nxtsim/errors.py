@@ -94,7 +94,7 @@ class OutputError(NxtsimError):
 
 
 def value_text(v: object, limit: int = 80) -> str:
-    """``repr(v)``, at most ``limit`` characters, and never an exception of its own (a task's
+    """``repr(v)``, at most ``limit`` characters, and never an exception of its own (a controller's
     value may have a ``__repr__`` that raises)."""
     try:
         text = repr(v)
@@ -106,7 +106,7 @@ def value_text(v: object, limit: int = 80) -> str:
 
 
 def exception_text(exc: BaseException) -> str:
-    """``Type: message`` of an exception a task raised, even when its ``__str__`` raises."""
+    """``Type: message`` of an exception a controller raised, even when its ``__str__`` raises."""
     try:
         message = str(exc)
     except KeyboardInterrupt:

@@ -81,7 +81,7 @@ class NxtTaskEnv(gym.Env):
         cls = load_controller(task)
         if not issubclass(cls, QLearningController):
             raise ControllerError(
-                f"{cls.SOURCE}: {cls.__name__} is not a Q-learning task (it has no states and actions)"
+                f"{cls.SOURCE}: {cls.__name__} is not a Q-learning controller (it has no states and actions)"
             )
         self.options = RunOptions(controller=task, arena=arena, steps=max_steps, robot=robot or {})
         self.options.validate(cls)

@@ -112,14 +112,15 @@ def _run_units(jobs: int, progress: bool, label: str) -> Callable:
 
 
 def _contact_logs(logs: list[RunLog]) -> tuple[list[RunLog], str]:
-    """The logs the contact fit can simulate: a shipped task's, the first log's task."""
+    """The logs the contact fit can simulate: a shipped controller's, the first log's."""
     from nxtsim.controller.template import QLearningController
 
     task = logs[0].task
     if not (isinstance(task, type) and issubclass(task, QLearningController)):
         return [], (
-            f"the task {task.NAME!r} of {logs[0].name} is not a shipped Q-learning task: the "
-            "contact fit simulates the task's own code (record a run of random_walk)"
+            f"the controller {task.NAME!r} of {logs[0].name} is not a shipped Q-learning "
+            "controller: the contact fit simulates the controller's own code (record a run of "
+            "random_walk)"
         )
     return [log for log in logs if log.task is task], ""
 

@@ -178,7 +178,9 @@ def contact_study(
     if not issubclass(cls, QLearningController):
         from nxtsim.errors import RunError
 
-        raise RunError(f"{task}: the contact study needs a Q-learning task (states and actions)")
+        raise RunError(
+            f"{task}: the contact study needs a Q-learning controller (states and actions)"
+        )
     sim = Simulation(arena=arena, seed=seed, robot=dict(robot) if robot else None)
     world, controller = sim.world, cls()
     pressed_visits, raw = _random_walk(sim, controller, steps, child_rng(seed, "contact-study"),

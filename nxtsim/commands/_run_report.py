@@ -45,7 +45,7 @@ def report_run(args: argparse.Namespace, result) -> int:
 
 
 def _print_policy(result, cls) -> None:
-    """The greedy policy as the paper's table, with the task's labels."""
+    """The greedy policy as the paper's table, with the controller's labels."""
     from nxtsim.learning.policy import format_policy_table
 
     policy = [int(x) for x in result.learner.policy]
@@ -110,7 +110,7 @@ def battery_warning(summary: dict) -> str | None:
     stall_at, stall_v = summary.get("motor_stall_at_step"), summary.get("motor_stall_battery_v")
     if stall_at:
         return (
-            f"from step {stall_at} the battery read below {stall_v:.2f} V, where the task's "
+            f"from step {stall_at} the battery read below {stall_v:.2f} V, where the controller's "
             f"wheel powers no longer turn the motors: from then on the robot does not move "
             f"(lowest {summary['battery_min_v']:.2f} V); start with --battery 9.4 for fresh cells"
         )

@@ -32,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     pr.add_argument("--epsilon", type=float, default=0.3)
     pr.add_argument("--fp", type=int, default=10000)
     pr.add_argument("--json", action="store_true")
-    me = sub.add_parser("memory", help="bytes of each task's tables against the NXT's 64 KB")
+    me = sub.add_parser("memory", help="bytes of each paper task's tables against the NXT's 64 KB")
     me.add_argument("--json", action="store_true")
     co = sub.add_parser(
         "contacts", help="P(s'|s,a) from each contact state under uniformly random actions"

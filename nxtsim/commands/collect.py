@@ -7,7 +7,9 @@ import argparse
 from nxtsim.commands import seed_type
 
 NAME = "collect"
-HELP = "drive a task's actions uniformly at random in the simulator and build its model (.npz)"
+HELP = (
+    "drive a controller's actions uniformly at random in the simulator and build its model (.npz)"
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

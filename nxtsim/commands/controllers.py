@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 NAME = "controllers"
-HELP = "list the controllers (tasks) that nxtsim ships"
+HELP = "list the controllers that nxtsim ships"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -47,15 +47,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="fixed",
         help="fixed: eq. (10) as on the brick (default); float: eq. (9)",
     )
-    p.add_argument("--alpha", type=float, help="learning rate (default: the task's, 0.02)")
+    p.add_argument("--alpha", type=float, help="learning rate (default: the controller's, 0.02)")
     p.add_argument(
         "--alpha-schedule",
         choices=ALPHA_SCHEDULE_NAMES,
         help="constant (default), inverse-visits (1/k, eq. 9) or decreasing",
     )
-    p.add_argument("--gamma", type=float, help="discount rate (default: the task's, 0.9)")
+    p.add_argument("--gamma", type=float, help="discount rate (default: the controller's, 0.9)")
     p.add_argument(
-        "--epsilon", type=float, help="exploration probability (default: the task's, 0.3)"
+        "--epsilon", type=float, help="exploration probability (default: the controller's, 0.3)"
     )
     p.add_argument("--fp", type=int, default=10000, help="fixed-point scale FP (default 10000)")
     p.add_argument("--algorithm", choices=ALGORITHMS, default="q", help="q (default) or sarsa")

@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--task",
-        help="compare with this task's expected policy (Tables 5, 6): a name or a .py path",
+        help="compare with this controller's expected policy (Tables 5, 6): a name or a .py path",
     )
     parser.add_argument("--markdown", action="store_true", help="print the table as markdown")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     if info is not None:
         if (info.n_states, info.n_actions) != (model.n_states, model.n_actions):
             raise ModelError(
-                f"{args.model}: the model is {model.n_states}x{model.n_actions} but task "
+                f"{args.model}: the model is {model.n_states}x{model.n_actions} but controller "
                 f"{info.name} is {info.n_states}x{info.n_actions}"
             )
     unseen = [[int(s) + 1, int(a) + 1] for s, a in zip(*np.nonzero(model.unseen), strict=True)]
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _solution_json(sol, model, info, unseen: list[list[int]]) -> dict:
-    """``--json``: the solution, the task, the pairs never seen, the model's provenance."""
+    """``--json``: the solution, the controller, the pairs never seen, the model's provenance."""
     out = sol.to_dict()
     out["task"] = info.name if info else None
     out["unseen_pairs"] = unseen
@@ -103,7 +103,7 @@ def _print_solution(sol, model, info, unseen: list[list[int]], markdown: bool) -
 
 
 def _names(info, model) -> tuple[list[str] | None, list[str] | None]:
-    """State and action names: the shipped task's, else those the model's provenance recorded."""
+    """State and action names: the shipped controller's, else those the model's provenance recorded."""
     if info is not None:
         return list(info.state_names), list(info.action_names)
     prov = model.provenance

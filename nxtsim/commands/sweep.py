@@ -16,7 +16,9 @@ HELP = "parameter sweeps (success, steps to learn, regret) on a model or with --
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", nargs="?", help="a model file (.npz); omit with --physics")
     parser.add_argument(
-        "--physics", metavar="TASK", help="full simulations of a task (a name or a .py path)"
+        "--physics",
+        metavar="CONTROLLER",
+        help="full simulations of a controller (a name or a .py path)",
     )
     parser.add_argument("--arena", default="A", help="arena of --physics runs (default A)")
     parser.add_argument("--alpha", default="0.02", help="values: 0.01,0.02 or start:stop:count")

@@ -1,8 +1,8 @@
-"""The one place a task class's constants are checked, when the task is loaded.
+"""The one place a controller class's constants are checked, when the controller is loaded.
 
 :func:`check_controller_class` refuses a constant of the wrong kind or out of range with a
-:class:`~nxtsim.errors.ControllerError` naming the task file, the class, the constant, the value
-and what is allowed, before anything runs (so no constant gives a traceback later). The limits
+:class:`~nxtsim.errors.ControllerError` naming the controller file, the class, the constant, the
+value and what is allowed, before anything runs (so no constant gives a traceback later). The limits
 are the brick's:
 
 * ``N_STATES`` and ``N_ACTIONS`` at most :data:`MAX_STATES` and :data:`MAX_ACTIONS` (256: a state
@@ -41,7 +41,7 @@ MAX_ACTIONS = 256  #: an action number (a policy entry) fits in a byte
 MAX_PAIRS = 4096  #: N_STATES x N_ACTIONS: Q (long) + count (long) = 32 KB of the NXT's 64 KB
 MAX_STEP_TIME_MS = 60_000  #: one minute: the robot acts blind for a whole step
 MAX_POWER = 100  #: motor power in % (the firmware's -100..100)
-MAX_NAME = 64  #: characters of a task's NAME (it names run folders and the Octave log)
+MAX_NAME = 64  #: characters of a controller's NAME (it names run folders and the Octave log)
 
 _RAM_REASON = (
     "the brick keeps a 32-bit Q value and a 32-bit visit count per state-action pair in the "
@@ -101,7 +101,7 @@ class _Checker:
 
 
 def check_controller_class(cls: type) -> None:
-    """Raise ControllerError if a Controller's constants do not describe a task nxtsim can run."""
+    """Raise ControllerError if a Controller's constants describe no controller nxtsim can run."""
     c = _Checker(cls)
     name = c.text("NAME")
     if not name or len(name) > MAX_NAME or any(ch in name for ch in "/\\\0") or name in (".", ".."):
@@ -116,7 +116,7 @@ def check_controller_class(cls: type) -> None:
 
 
 def _check_init(c: _Checker) -> None:
-    """The run makes the task with ``TheClass()``: its ``__init__`` may take no argument."""
+    """The run makes the controller with ``TheClass()``: its ``__init__`` may take no argument."""
     try:
         sig = inspect.signature(c.cls)
     except (TypeError, ValueError):
@@ -129,7 +129,7 @@ def _check_init(c: _Checker) -> None:
     ]
     if needed:
         raise ControllerError(
-            f"{c.where}.__init__ must take no argument (the run makes the task with "
+            f"{c.where}.__init__ must take no argument (the run makes the controller with "
             f"{c.cls.__name__}()), but it needs {', '.join(needed)}: give them defaults, or make "
             "them class constants"
         )

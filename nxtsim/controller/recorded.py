@@ -1,10 +1,11 @@
-"""A run folder's task as its ``summary.json`` records it: read the data, never run the code.
+"""A run folder's controller as its ``summary.json`` records it: read the data, never run the code.
 
 ``nxtsim replay`` and ``nxtsim calibrate`` read run folders that may come from anyone (students
 hand theirs in). A controller file is Python code that runs when it is loaded, so these commands
 never import the controller a run folder names. A shipped controller (``wander-1``, ...) is part
-of nxtsim and is loaded by name; any other task is described by :class:`RecordedController`, built from
-the fields the run wrote into ``summary.json`` (:func:`recorded_controller_fields`).
+of nxtsim and is loaded by name; any other controller is described by
+:class:`RecordedController`, built from the fields the run wrote into ``summary.json``
+(:func:`recorded_controller_fields`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ __all__ = ["RecordedController", "recorded_controller_fields", "controller_of_ru
 
 
 def recorded_controller_fields(cls: type) -> dict[str, Any]:
-    """The task facts ``summary.json`` keeps so that a reader needs no code: names, step time,
+    """The controller facts ``summary.json`` keeps so that a reader needs no code: names, step time,
     and the wheel powers of each action (JSON keys are text: ``"1": [left, right]``)."""
     powers = getattr(cls, "WHEEL_POWERS", None) or {}
     return {
@@ -29,7 +30,7 @@ def recorded_controller_fields(cls: type) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class RecordedController:
-    """The attributes of a task class that readers of a run use, taken from ``summary.json``.
+    """The attributes of a controller class that readers of a run use, taken from ``summary.json``.
 
     The names mirror the class attributes (``NAME``, ``STATE_NAMES``, ...) so that code reading
     either works unchanged.
@@ -45,7 +46,7 @@ class RecordedController:
 
     @classmethod
     def from_summary(cls, summary: dict[str, Any]) -> RecordedController:
-        """The task of ``summary`` (a run's summary.json); missing fields stay empty."""
+        """The controller of ``summary`` (a run's summary.json); missing fields stay empty."""
         expected = summary.get("expected_policy")
         powers = summary.get("wheel_powers") or {}
         actions = [str(a) for a in summary.get("action_names") or ()]

@@ -1,20 +1,23 @@
-"""The task registry: the one place that knows every task nxtsim can run, study or wrap.
+"""The controller registry: the one place that knows every controller nxtsim can run, study or
+wrap.
 
-A task is a :class:`~nxtsim.controller.template.Controller` subclass (a Q-learning task is a
-:class:`~nxtsim.controller.template.QLearningController`). It is named in one of three ways:
+A controller is a :class:`~nxtsim.controller.template.Controller` subclass (a Q-learning
+controller is a :class:`~nxtsim.controller.template.QLearningController`). It is named in one of
+three ways:
 
 * a built-in name: the modules of ``nxtsim.controllers`` (``wander-1`` for ``wander1.py``,
   ``bumper_demo``, ``random_walk``), imported as ordinary package modules;
 * the path of a ``.py`` file anywhere (a teacher's ``wander4.py``);
-* the path of a folder that is a Python package (``__init__.py`` defines or imports the task), so
-  that a task of several files imports its neighbours relatively (``from .helpers import x``).
+* the path of a folder that is a Python package (``__init__.py`` defines or imports the
+  controller), so that a controller of several files imports its neighbours relatively
+  (``from .helpers import x``).
 
-A module names its task with ``CONTROLLER = TheClass`` or by defining exactly one subclass. Loading
-changes nothing in the class (``SOURCE`` and ``NAME`` are set when the class is created) and does not
-touch ``sys.path``. Every command (``run``, ``view``, ``collect``, ``model``, ``solve --task``,
-``sweep --physics``, ``reproduce``, ``calibrate``) and :mod:`nxtsim.gym` resolve tasks here. The
-paper's tasks are wander-1 (Table 1, Table 5), wander-2 (section 5.2.3, Table 6) and wander-3
-(section 5.2.4).
+A module names its controller with ``CONTROLLER = TheClass`` or by defining exactly one subclass.
+Loading changes nothing in the class (``SOURCE`` and ``NAME`` are set when the class is created)
+and does not touch ``sys.path``. Every command (``run``, ``view``, ``collect``, ``model``,
+``solve --task``, ``sweep --physics``, ``reproduce``, ``calibrate``) and :mod:`nxtsim.gym` resolve
+controllers here. The paper's tasks are learned by wander-1 (Table 1, Table 5), wander-2 (section
+5.2.3, Table 6) and wander-3 (section 5.2.4).
 """
 
 from __future__ import annotations
@@ -44,14 +47,14 @@ __all__ = [
     "find_controller",
 ]
 
-#: the paper's three tasks, by built-in name
+#: the controllers of the paper's three tasks, by built-in name
 PAPER_TASKS: tuple[str, ...] = ("wander-1", "wander-2", "wander-3")
 BUILTIN_PACKAGE = "nxtsim.controllers"
 
 
 @dataclass(frozen=True)
 class ControllerInfo:
-    """Sizes, names and the expected policy (None when the task gives none) of a Q-learning task."""
+    """Sizes, names and the expected policy (None when it gives none) of a Q-learning controller."""
 
     name: str
     n_states: int
@@ -62,7 +65,7 @@ class ControllerInfo:
 
 
 def controllers_dir() -> Path:
-    """The folder of the tasks shipped with nxtsim (the package ``nxtsim.controllers``)."""
+    """The folder of the controllers shipped with nxtsim (the package ``nxtsim.controllers``)."""
     pkg = importlib.import_module(BUILTIN_PACKAGE)
     return Path(pkg.__file__).parent
 
@@ -72,7 +75,8 @@ def _builtin_name(stem: str) -> str:
 
 
 def builtin_controllers() -> dict[str, Path]:
-    """Built-in tasks by name (``wander-1`` for ``wander1.py``, ``bumper_demo``, ...) and file."""
+    """Built-in controllers by name (``wander-1`` for ``wander1.py``, ``bumper_demo``, ...) and
+    file."""
     return {
         _builtin_name(p.stem): p
         for p in sorted(controllers_dir().glob("*.py"))
@@ -105,7 +109,8 @@ def _where_it_failed(exc: BaseException, path: Path) -> str:
 
 
 def _import_path(path: Path) -> ModuleType:
-    """Import a task file or package folder under a name of its own (cached by resolved path)."""
+    """Import a controller file or package folder under a name of its own (cached by resolved
+    path)."""
     package = path.is_dir()
     init = path / "__init__.py" if package else path
     mod_name = f"nxtsim_controller_{path.stem}_{abs(hash(str(path.resolve())))}"
@@ -123,11 +128,16 @@ def _import_path(path: Path) -> ModuleType:
     except KeyboardInterrupt:
         del sys.modules[mod_name]
         raise
-    except BaseException as exc:  # a broken task file (or one calling sys.exit): say where
+    except BaseException as exc:  # a broken controller file (or one calling sys.exit): say where
         del sys.modules[mod_name]
         raise ControllerError(
-            f"{_where_it_failed(exc, init)}: the task file failed to load: {exception_text(exc)}"
-            + (" (a task file must not end the program)" if isinstance(exc, SystemExit) else "")
+            f"{_where_it_failed(exc, init)}: the controller file failed to load: "
+            f"{exception_text(exc)}"
+            + (
+                " (a controller file must not end the program)"
+                if isinstance(exc, SystemExit)
+                else ""
+            )
         ) from None
     return module
 
@@ -135,9 +145,9 @@ def _import_path(path: Path) -> ModuleType:
 def _import_builtin(path: Path) -> ModuleType:
     try:
         return importlib.import_module(f"{BUILTIN_PACKAGE}.{path.stem}")
-    except Exception as exc:  # pragma: no cover - a shipped task always imports
+    except Exception as exc:  # pragma: no cover - a shipped controller always imports
         raise ControllerError(
-            f"{_where_it_failed(exc, path)}: the built-in task failed to load: {exc}"
+            f"{_where_it_failed(exc, path)}: the built-in controller failed to load: {exc}"
         ) from exc
 
 
@@ -161,7 +171,8 @@ def _controller_class(module: ModuleType, where: Path) -> type[Controller]:
 
 
 def load_controller(name_or_path: str | Path | type) -> type[Controller]:
-    """A task class from a built-in name, a ``.py`` path, a package folder, or the class itself."""
+    """A controller class from a built-in name, a ``.py`` path, a package folder, or the class
+    itself."""
     if inspect.isclass(name_or_path):
         if not issubclass(name_or_path, Controller):
             raise ControllerError(f"{name_or_path!r} is not a nxtsim Controller subclass")
@@ -178,7 +189,8 @@ def load_controller(name_or_path: str | Path | type) -> type[Controller]:
             cls = _controller_class(_import_path(path), path)
         else:
             raise ControllerError(
-                f"unknown task {text!r}: give a built-in name ({', '.join(builtin_controllers())}), "
+                f"unknown controller {text!r}: give a built-in name "
+                f"({', '.join(builtin_controllers())}), "
                 "the path of a .py file, or a package folder, that defines a Controller subclass"
             )
     check_controller_class(cls)
@@ -186,11 +198,12 @@ def load_controller(name_or_path: str | Path | type) -> type[Controller]:
 
 
 def controller_info(name_or_path: str | Path | type) -> ControllerInfo:
-    """The :class:`ControllerInfo` of a Q-learning task (``wander-1``, ``wander1``, a path, a class)."""
+    """The :class:`ControllerInfo` of a Q-learning controller (``wander-1``, ``wander1``, a path,
+    a class)."""
     cls = load_controller(name_or_path)
     if not issubclass(cls, QLearningController):
         raise ControllerError(
-            f"{cls.SOURCE}: {cls.__name__} is a reflex controller, not a Q-learning task "
+            f"{cls.SOURCE}: {cls.__name__} is a reflex controller, not a Q-learning controller "
             "(it has no states and actions)"
         )
     return ControllerInfo(
@@ -204,7 +217,8 @@ def controller_info(name_or_path: str | Path | type) -> ControllerInfo:
 
 
 def find_controller(name_or_path: str | Path | None) -> ControllerInfo | None:
-    """Like :func:`controller_info`, but None for a name that is no Q-learning task (provenance hints)."""
+    """Like :func:`controller_info`, but None for a name that is no Q-learning controller (provenance
+    hints)."""
     if not name_or_path:
         return None
     try:

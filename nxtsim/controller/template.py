@@ -3,13 +3,13 @@
 Two kinds of controllers live in ``controllers/``:
 
 * :class:`Controller` — a reflex controller: ``control(brick, step)`` once per ``STEP_TIME``.
-* :class:`QLearningController` — the paper's template. A new task changes only the class constants
-  (``N_STATES``, ``N_ACTIONS``, ``STEP_TIME``, ``N_STEPS``, ``INITIAL_POLICY``, ``ALPHA``,
+* :class:`QLearningController` — the paper's template. A new controller changes only the class
+  constants (``N_STATES``, ``N_ACTIONS``, ``STEP_TIME``, ``N_STEPS``, ``INITIAL_POLICY``, ``ALPHA``,
   ``GAMMA``, the exploration settings, labels and names, ``EXPECTED_POLICY``) and three methods:
   ``observe_state(brick) -> int`` (1..N_STATES), ``execute_action(brick, a)`` and
   ``obtain_reward(brick, s, a, sp) -> float``. One step of it is
   :func:`nxtsim.learning.step.learning_step`; the run loop (:mod:`nxtsim.runner.run`) runs it on
-  any Brick, simulated or real. Tasks are found by :mod:`nxtsim.controller.registry`.
+  any Brick, simulated or real. Controllers are found by :mod:`nxtsim.controller.registry`.
 """
 
 from __future__ import annotations
@@ -32,15 +32,15 @@ class Controller:
     N_STEPS: ClassVar[int] = 400  # control steps of a run
     #: the file the class was defined in (named in error messages); set when the class is made
     SOURCE: ClassVar[str] = "<unknown>"
-    #: brick time (ms) the task's own program takes after observing, before the update; the
+    #: brick time (ms) the controller's own program takes after observing, before the update; the
     #: simulated step waits it out (0: the update takes no time)
     PROGRAM_TIME_MS: ClassVar[int] = 0  # ms
 
     def __init_subclass__(cls, **kwargs) -> None:
         """Record where the class was defined (``SOURCE``) and default ``NAME`` to the file's
-        stem (or the folder's name for a package task), once, when the class is created."""
+        stem (or the folder's name for a package controller), once, when the class is created."""
         super().__init_subclass__(**kwargs)
-        if cls.__module__ == __name__:  # the templates themselves name no task
+        if cls.__module__ == __name__:  # the templates themselves name no controller
             return
         module = sys.modules.get(cls.__module__)
         file = getattr(module, "__file__", None)
@@ -63,7 +63,7 @@ class Controller:
 
 
 class QLearningController(Controller):
-    """The paper's Q-learning template (Fig. 1): subclass it and fill in the task."""
+    """The paper's Q-learning template (Fig. 1): subclass it and fill in a task."""
 
     N_STATES: ClassVar[int] = 0
     N_ACTIONS: ClassVar[int] = 0
@@ -87,7 +87,7 @@ class QLearningController(Controller):
     #: brick time (ms) the NXC program spends per step outside Wait: sensor reads, display,
     #: tone, the update itself. The motors keep running it; the step lasts STEP_TIME + this.
     PROGRAM_TIME_MS: ClassVar[int] = 0
-    #: acceptable actions per state, as in Tables 5 and 6 (None: the task declares none)
+    #: acceptable actions per state, as in Tables 5 and 6 (None: the controller declares none)
     EXPECTED_POLICY: ClassVar[tuple[frozenset[int], ...] | None] = None
 
     def observe_state(self, brick) -> int:
@@ -113,7 +113,7 @@ class QLearningController(Controller):
 
     @classmethod
     def check_class(cls) -> None:
-        """Raise ControllerError if the class constants do not describe a task (every constant
+        """Raise ControllerError if the class constants do not describe a controller (every constant
         is checked in one place, :func:`nxtsim.controller.checks.check_controller_class`)."""
         from nxtsim.controller.checks import check_controller_class
 

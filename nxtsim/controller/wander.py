@@ -1,6 +1,7 @@
-"""What the wander tasks share: the course's wiring and the reward of paper 4.3.1 and Table 2.
+"""What the wander controllers share: the course's wiring and the reward of paper 4.3.1 and Table 2.
 
-A task file imports it as any module: ``from nxtsim.controller.wander import bumpers, turn_or_go``.
+A controller file imports it as any module:
+``from nxtsim.controller.wander import bumpers, turn_or_go``.
 """
 
 from nxtsim.robot.ports import OUT_B, OUT_C, S2, S3, S4

@@ -62,7 +62,7 @@ def test_contact_study_is_deterministic():
 
 def test_contact_study_refuses_a_reflex_controller():
     done = cli("analyze", "contacts", "bumper_demo", "--steps", "10")
-    assert done.returncode == 2 and "Q-learning task" in done.stderr
+    assert done.returncode == 2 and "needs a Q-learning controller" in done.stderr
 
 
 def _post_push(y_offset_cm: float):

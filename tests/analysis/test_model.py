@@ -95,7 +95,7 @@ def test_steps_csv_errors_name_file_line_column(tmp_path):
     f.write_text("step,s,a\n1,s1,a1\n")
     with pytest.raises(ModelError, match="missing column"):
         FrequentistModel.from_steps_csv(f, "wander-1")
-    with pytest.raises(ControllerError, match="unknown task"):
+    with pytest.raises(ControllerError, match="unknown controller"):
         FrequentistModel.from_steps_csv(f, "wander-9")
 
 

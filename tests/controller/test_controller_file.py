@@ -131,5 +131,5 @@ def test_a_task_folder_imports_its_neighbours(tmp_path):
     )
     cls = load_controller(pkg)
     assert (cls.NAME, cls.N_STATES) == ("mytask", 3)
-    with pytest.raises(ControllerError, match="unknown task 'nowhere.py'"):
+    with pytest.raises(ControllerError, match="unknown controller 'nowhere.py'"):
         load_controller("nowhere.py")
