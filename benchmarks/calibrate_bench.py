@@ -19,11 +19,11 @@ ROBOT = {"touch_force_n": 2.0, "wall_friction": 0.7, "motor_speed_per_volt_dps":
 def calibrate_wall_s(steps: int = 2500, jobs: int = 2) -> float:
     """Seconds of wall time ``calibrate_runs`` takes on a ``steps``-step random_walk log."""
     from nxtsim.analysis.calibration import CalibrationOptions, calibrate_runs
-    from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.runner.run import RunOptions, run_controller
 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "walk"
-        run_task(
+        run_controller(
             RunOptions(controller="random_walk", steps=steps, seed=3, out=str(out), robot=ROBOT),
             plots=False,
         )

@@ -74,10 +74,10 @@ def physics_loop(steps: int = 20000, sonar: bool = False, arena: str = "A", seed
 
 def learning_loop(controller: str = "wander-1", steps: int = 10000, seed: int = 0) -> float:
     """Learning steps per second of ``nxtsim run`` (fixed point, steps.csv written, no plots)."""
-    from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.runner.run import RunOptions, run_controller
 
     with tempfile.TemporaryDirectory() as tmp:
-        result = run_task(
+        result = run_controller(
             RunOptions(
                 controller=controller, steps=steps, seed=seed, out=f"{tmp}/run", checkpoint_every=0
             ),

@@ -46,7 +46,7 @@ def _serial_run(
     import nxtsim
     from nxtsim.link.emulator import EmulatedNxt, EmulatorServer
     from nxtsim.link.serial_brick import SerialBrick
-    from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.runner.run import RunOptions, run_controller
 
     sim = nxtsim.Simulation(arena=arena, seed=seed)
     nxt = EmulatedNxt(sim, time_scale=time_scale)
@@ -60,7 +60,7 @@ def _serial_run(
                 brick=f"serial:{server.device}",
                 time_scale=time_scale,
             )
-            result = run_task(opts, brick=brick, plots=False, write_files=False)
+            result = run_controller(opts, brick=brick, plots=False, write_files=False)
             stats = brick.stats()
     return result.summary, stats
 
@@ -97,13 +97,13 @@ def step_budget(
 
 def learn_once(args: tuple[str, int, int, float]) -> dict[str, Any]:
     """One run: ``(brick, seed, steps, time_scale)`` with brick ``"sim"`` or ``"serial"``."""
-    from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.runner.run import RunOptions, run_controller
 
     brick, seed, steps, scale = args
     t = time.monotonic()
     if brick == "sim":
         opts = RunOptions(controller="wander-1", steps=steps, seed=seed)
-        summary = run_task(opts, plots=False, write_files=False).summary
+        summary = run_controller(opts, plots=False, write_files=False).summary
         stats = None
     else:
         summary, stats = _serial_run("wander-1", steps, seed, time_scale=scale)

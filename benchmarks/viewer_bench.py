@@ -17,16 +17,16 @@ __all__ = ["bench_viewer"]
 
 
 def _headless(opts_kw: dict, out: str) -> float:
-    from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.runner.run import RunOptions, run_controller
 
-    return run_task(RunOptions(**opts_kw, out=out), plots=False).steps_per_s
+    return run_controller(RunOptions(**opts_kw, out=out), plots=False).steps_per_s
 
 
 def _viewed(opts_kw: dict, out: str) -> tuple[float, int]:
     import pygame
 
     from nxtsim.controller.registry import load_controller
-    from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.runner.run import RunOptions, run_controller
     from nxtsim.ui.drawing import WINDOW_SIZE
     from nxtsim.ui.viewer import LiveViewer, build_simulation
 
@@ -38,7 +38,7 @@ def _viewed(opts_kw: dict, out: str) -> tuple[float, int]:
         viewer = LiveViewer(
             sim, load_controller(opts.controller), surface, speed=math.inf, window=True
         )
-        result = run_task(opts, sim=sim, on_step=viewer.on_step, plots=False)
+        result = run_controller(opts, sim=sim, on_step=viewer.on_step, plots=False)
     finally:
         pygame.display.quit()
     return result.steps_per_s, viewer.frames

@@ -44,10 +44,10 @@ from nxtsim.controller.template import QLearningController
 from nxtsim.errors import ControllerError
 from nxtsim.learning.step import (
     act_and_observe,
-    call_task,
+    call_controller,
     first_state,
     learning_step,
-    new_task,
+    new_controller,
 )
 from nxtsim.runner.options import RunOptions
 from nxtsim.runner.setup import build_simulation
@@ -103,8 +103,8 @@ class NxtTaskEnv(gym.Env):
         super().reset(seed=seed)
         sim_seed = int(self.np_random.integers(0, 2**31 - 1)) if seed is None else int(seed)
         self.sim = build_simulation(replace(self.options, seed=sim_seed))
-        self.controller = new_task(self.controller_cls)
-        call_task(self.controller, "setup", self.sim.brick)
+        self.controller = new_controller(self.controller_cls)
+        call_controller(self.controller, "setup", self.sim.brick)
         self.steps = 0
         self.s = first_state(self.controller, self.sim.brick)
         return self.s - 1, {"state": f"s{self.s}", "pose": self.sim.robot_pose()}

@@ -1,7 +1,7 @@
 """Data collection for the off-line model (paper 4.3.2): random actions in the simulator.
 
 "At each step an action was selected according to a discrete uniform distribution": the run goes
-through the ordinary run loop (:func:`nxtsim.runner.run.run_task`) with epsilon = 1, so every
+through the ordinary run loop (:func:`nxtsim.runner.run.run_controller`) with epsilon = 1, so every
 action is the learner's uniform draw (the controller's states, actions and rewards are untouched);
 the model is then built from the run's ``steps.csv`` exactly as ``nxtsim model`` does, so a
 simulated collection and a real brick's log give the same kind of file.
@@ -55,7 +55,7 @@ def collect_model(
     from nxtsim.controller.registry import load_controller
     from nxtsim.controller.template import QLearningController
     from nxtsim.errors import ModelError, RunError
-    from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.runner.run import RunOptions, run_controller
 
     if out is not None:
         check_output_file(out, "--out", ".npz", ModelError)
@@ -72,7 +72,7 @@ def collect_model(
         opts = RunOptions(controller=controller, arena=arena, steps=steps, seed=seed,
                           out=str(run_dir), epsilon=1.0)  # fmt: skip
         try:
-            result = run_task(opts, progress=progress, plots=False)
+            result = run_controller(opts, progress=progress, plots=False)
         except RunError as exc:  # a full disk: the temporary run is removed, not resumable
             if keep_run or getattr(exc, "os_error", None) is None:
                 raise

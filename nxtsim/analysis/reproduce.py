@@ -123,13 +123,13 @@ def _figures(task: str, arena: str, seed: int, s: dict, motion: _Motion) -> dict
 def run_case(args: tuple[str, str, int, int] | tuple[str, str, int, int, dict]) -> dict:
     """One run: its summary figures, net signed turning (deg) and longest stuck stretch (steps)."""
     task, arena, steps, seed, robot = (*args, {})[:5]
-    from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.runner.run import RunOptions, run_controller
     from nxtsim.runner.setup import build_simulation
 
     opts = RunOptions(controller=task, arena=arena, steps=steps, seed=seed, robot=dict(robot))
     sim = build_simulation(opts)
     motion = _Motion(sim.robot_pose())
-    result = run_task(opts, sim=sim, on_step=lambda info: motion.step(sim.robot_pose()),
+    result = run_controller(opts, sim=sim, on_step=lambda info: motion.step(sim.robot_pose()),
                       write_files=False)  # fmt: skip
     return _figures(task, arena, seed, result.summary, motion)
 

@@ -19,7 +19,7 @@ every grid point: common random numbers). Per grid point:
   mean and 10-90 % band over the learners (``curves.jsonl``).
 
 **Physics sweeps** (:func:`run_physics_unit`): one unit per (grid point, seed), a full simulation
-as :func:`nxtsim.runner.run.run_task` runs it; :func:`run_sweep` runs a grid point's seeds as
+as :func:`nxtsim.runner.run.run_controller` runs it; :func:`run_sweep` runs a grid point's seeds as
 batches of robots stepping together (:func:`run_physics_batch`, one batch per worker: each run is
 its single run); success is the task's expected policy (Tables 5/6),
 regret is not defined (no model). Results are aggregated per grid point as above.

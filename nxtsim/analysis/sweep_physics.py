@@ -1,5 +1,5 @@
 """Physics sweeps: one grid point's seeds as full simulated learning runs, singly
-(:func:`run_physics_unit`, through ``run_task``) or as one batch of robots
+(:func:`run_physics_unit`, through ``run_controller``) or as one batch of robots
 (:func:`run_physics_batch`, through :func:`nxtsim.runner.batch.run_batch`); both give the same
 result per seed. :mod:`nxtsim.analysis.sweep` maps them over an executor."""
 
@@ -38,10 +38,12 @@ def _physics_result(s: dict) -> dict:
 
 
 def run_physics_unit(unit: dict) -> dict:
-    """One full simulated learning run (one seed of one grid point) through ``run_task``."""
-    from nxtsim.runner.run import run_task
+    """One full simulated learning run (one seed of one grid point) through ``run_controller``."""
+    from nxtsim.runner.run import run_controller
 
-    return _physics_result(run_task(_physics_options(unit), write_files=False, plots=False).summary)
+    return _physics_result(
+        run_controller(_physics_options(unit), write_files=False, plots=False).summary
+    )
 
 
 def run_physics_batch(units: Sequence[dict]) -> list[dict]:

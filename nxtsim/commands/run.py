@@ -282,7 +282,7 @@ def _learn(args: argparse.Namespace):
     """The run (new, or resumed from ``--resume``): its result, or None when a resumed run was
     already complete (said on stdout)."""
     from nxtsim.runner.resume import RunAlreadyComplete
-    from nxtsim.runner.run import run_task
+    from nxtsim.runner.run import run_controller
 
     debug = _debugger() if args.debug else None
     common = {
@@ -292,10 +292,10 @@ def _learn(args: argparse.Namespace):
         "exit_at_once": True,
     }
     if not args.resume:
-        return run_task(options_from_args(args), **common)
+        return run_controller(options_from_args(args), **common)
     _say_what_resume_runs(args.resume)
     try:
-        return run_task(resume=args.resume, steps=args.steps, **common)
+        return run_controller(resume=args.resume, steps=args.steps, **common)
     except RunAlreadyComplete as done:
         print(done)
         return None

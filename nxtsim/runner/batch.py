@@ -1,11 +1,11 @@
 """Batched runs: N simulated robots, one per seed, stepping together with one batch learner.
 
 :func:`run_batch` runs the learning runs of several :class:`~nxtsim.runner.options.RunOptions`
-(the same task and learning parameters, any seeds, arenas or robots) in one process, step by step:
+(the same controller and learning parameters, any seeds, arenas or robots) in one process, step by step:
 one choice for all N learners (:class:`~nxtsim.learning.batch.BatchLearner`), then each robot's
 action, wait, observation and reward on its own Simulation
 (:func:`~nxtsim.learning.step.act_and_observe`), then one update for all N. Each robot's run is
-its single run (``run_task`` with the same options) step for step: the same ``steps.csv`` rows,
+its single run (``run_controller`` with the same options) step for step: the same ``steps.csv`` rows,
 the same summary (the tests compare both). It writes no files: it is what ``nxtsim reproduce``
 and ``nxtsim sweep --physics`` run (their runs write none either).
 """
@@ -22,7 +22,13 @@ from nxtsim.controller.registry import load_controller
 from nxtsim.controller.template import QLearningController
 from nxtsim.errors import RunError
 from nxtsim.learning.batch import BatchLearner
-from nxtsim.learning.step import StepRecord, act_and_observe, call_task, first_state, new_task
+from nxtsim.learning.step import (
+    StepRecord,
+    act_and_observe,
+    call_controller,
+    first_state,
+    new_controller,
+)
 from nxtsim.robot.ports import OUT_BC
 from nxtsim.runner.options import RunOptions, make_learner
 from nxtsim.runner.recording import RecordingBrick, log_tail
@@ -40,7 +46,7 @@ class BatchStep:
     index: int  # the robot's place in the batch
     record: StepRecord
     sim: Any  # its Simulation
-    brick: RecordingBrick  # the brick its task drove
+    brick: RecordingBrick  # the brick its controller drove
     policy_text: str  # the log's policy column after the step
 
     def row(self) -> str:
@@ -51,7 +57,7 @@ class BatchStep:
 
 @dataclass
 class BatchRun:
-    """One robot's run: its options, summary (as ``run_task`` makes it) and final learner."""
+    """One robot's run: its options, summary (as ``run_controller`` makes it) and final learner."""
 
     opts: RunOptions
     summary: dict
@@ -73,20 +79,20 @@ def run_batch(options: Sequence[RunOptions], on_step: Callable[[BatchStep], None
               sims: Sequence[Any] | None = None) -> list[BatchRun]:  # fmt: skip
     """Run every learning run of ``options`` together; returns one :class:`BatchRun` each, in order.
 
-    The runs must share the task, the step count and every learning parameter (a RunError says
+    The runs must share the controller, the step count and every learning parameter (a RunError says
     which differs); ``on_step`` is called for each robot after each step. ``sims`` are the
-    Simulations already built from the options (as ``run_task``'s ``sim``), else they are built
+    Simulations already built from the options (as ``run_controller``'s ``sim``), else they are built
     here."""
     if not options:
         return []
     cls = load_controller(options[0].controller)
     if not issubclass(cls, QLearningController):
-        raise RunError(f"{options[0].controller}: a batch runs learning tasks only")
+        raise RunError(f"{options[0].controller}: a batch runs learning controllers only")
     from nxtsim.sim.simulation import child_rng
 
     for opts in options:
         if load_controller(opts.controller) is not cls:
-            raise RunError(f"a batch runs one task: got {opts.controller} beside {cls.NAME}")
+            raise RunError(f"a batch runs one controller: got {opts.controller} beside {cls.NAME}")
         opts.validate(cls)
         if opts.exploit or opts.brick != "sim":
             raise RunError("a batch runs simulated learning runs (no --exploit, no real brick)")
@@ -99,11 +105,11 @@ def run_batch(options: Sequence[RunOptions], on_step: Callable[[BatchStep], None
     trackers = [PolicyTracker(ln, cls.EXPECTED_POLICY) for ln in learners]
     views = [_PolicyView(batch, n) for n in range(len(options))]
     bricks = [RecordingBrick(sim.brick) for sim in sims]
-    tasks = [new_task(cls) for _ in options]
+    controllers = [new_controller(cls) for _ in options]
     try:
-        for task, brick in zip(tasks, bricks, strict=True):
-            call_task(task, "setup", brick)
-        _loop(cls, tasks, bricks, sims, batch, trackers, views, n_steps, on_step)
+        for controller, brick in zip(controllers, bricks, strict=True):
+            call_controller(controller, "setup", brick)
+        _loop(cls, controllers, bricks, sims, batch, trackers, views, n_steps, on_step)
     finally:
         for sim in sims:
             sim.brick.coast(OUT_BC)
@@ -118,12 +124,12 @@ def run_batch(options: Sequence[RunOptions], on_step: Callable[[BatchStep], None
     return runs
 
 
-def _loop(cls, tasks, bricks, sims, batch: BatchLearner, trackers, views, n_steps, on_step):
+def _loop(cls, controllers, bricks, sims, batch: BatchLearner, trackers, views, n_steps, on_step):
     """Fig. 1 for every robot, ``n_steps`` times: choose all, act each, update all, log each.
 
     The per-robot parts run on Python lists (one conversion of each array a step); no battery
     read: each log row reads its Simulation's battery itself, and a read changes nothing."""
-    robots = list(zip(tasks, bricks, strict=True))
+    robots = list(zip(controllers, bricks, strict=True))
     s = [first_state(t, b) for t, b in robots]
     sarsa = batch.algorithm == "sarsa"
     s_array = np.array(s, dtype=np.int64)

@@ -3,7 +3,7 @@
 The loop knows no file: the sinks (steps.csv, checkpoint, progress, and the caller's ``on_step``)
 take each step's :class:`StepEvent`. Stopping is part of the API: raise :class:`StopRun` from a
 sink or a hook (the viewer's "save and stop", the debugger's "q"), or let :class:`StopOnSignal`
-turn Ctrl-C or SIGTERM into a stop at the end of the step (or at once, in the task's own code).
+turn Ctrl-C or SIGTERM into a stop at the end of the step (or at once, in the controller's own code).
 """
 
 from __future__ import annotations
@@ -32,37 +32,41 @@ class StopOnSignal:
     resume it.
 
     The first signal asks the loop to stop at the end of the step (a whole step keeps the logs
-    consistent), unless the task's own code is running: a task method that loops or sleeps may
+    consistent), unless the controller's own code is running: a controller method that loops or sleeps may
     never end its step, so there a ``KeyboardInterrupt`` is raised at once and the run stops after
     the last whole step. When the signal arrives inside a pymunk callback, where an exception
     would be swallowed, it is retried every ``RETRY_S`` seconds (a ``SIGALRM`` timer, where the
-    system has one) until the task's code runs or the step ends. A second signal ends at once:
-    with ``exit_at_once`` (the command line) the process exits with status 130 whatever the task
+    system has one) until the controller's code runs or the step ends. A second signal ends at once:
+    with ``exit_at_once`` (the command line) the process exits with status 130 whatever the controller
     does with exceptions, the run folder keeping its last checkpoint; otherwise a
     ``KeyboardInterrupt`` is raised where the program is. Off the main thread it does nothing.
     """
 
     RETRY_S = 0.05
 
-    def __init__(self, task_source: str | None = None, *, exit_at_once: bool = False,
+    def __init__(self, controller_source: str | None = None, *, exit_at_once: bool = False,
                  resume_hint: str = ""):  # fmt: skip
         self.reason: str | None = None
         self.exit_at_once, self.resume_hint = exit_at_once, resume_hint
         self._old: dict = {}
         self._alarm_old = None
-        path = Path(task_source) if task_source else None
-        self._task_file = str(path) if path else None
-        self._task_dir = str(path.parent) + os.sep if path and path.name == "__init__.py" else None
+        path = Path(controller_source) if controller_source else None
+        self._controller_file = str(path) if path else None
+        self._controller_dir = (
+            str(path.parent) + os.sep if path and path.name == "__init__.py" else None
+        )
         self._callbacks: tuple[str, ...] = ()
 
-    def _in_task(self, frame) -> bool:
-        """True when the innermost frames are the task's own code, not inside a pymunk
+    def _in_controller(self, frame) -> bool:
+        """True when the innermost frames are the controller's own code, not inside a pymunk
         callback (pymunk's Python wrappers of its C callbacks swallow what is raised in them)."""
         while frame is not None:
             name = frame.f_code.co_filename
             if self._callbacks and name.startswith(self._callbacks):
                 return False
-            if name == self._task_file or (self._task_dir and name.startswith(self._task_dir)):
+            if name == self._controller_file or (
+                self._controller_dir and name.startswith(self._controller_dir)
+            ):
                 return True
             frame = frame.f_back
         return False
@@ -71,7 +75,7 @@ class StopOnSignal:
         if self.reason is not None:
             self._second(signum)
         self.reason = "SIGTERM" if signum == signal.SIGTERM else "Ctrl-C"
-        self._interrupt_task(frame)
+        self._interrupt_controller(frame)
 
     def _second(self, signum) -> None:
         self._disarm()
@@ -82,15 +86,15 @@ class StopOnSignal:
                     f"run keeps its last checkpoint{self.resume_hint}\n".encode())  # fmt: skip
         os._exit(130)
 
-    def _interrupt_task(self, frame) -> None:
-        if self._in_task(frame):
+    def _interrupt_controller(self, frame) -> None:
+        if self._in_controller(frame):
             self._disarm()
             raise KeyboardInterrupt
         self._arm()
 
     def _on_alarm(self, signum, frame) -> None:
         if self.reason is not None:
-            self._interrupt_task(frame)
+            self._interrupt_controller(frame)
 
     def _arm(self) -> None:
         if self._alarm_old is not None or not hasattr(signal, "setitimer"):
@@ -136,9 +140,9 @@ class StepEvent:
 
 @dataclass
 class RunLoop:
-    """Steps ``start..n_steps`` of ``task`` on ``brick``; ``done`` is the last step finished."""
+    """Steps ``start..n_steps`` of ``controller`` on ``brick``; ``done`` is the last step finished."""
 
-    task: Any
+    controller: Any
     brick: Any
     start: int
     n_steps: int
@@ -149,7 +153,7 @@ class RunLoop:
     tracker: Any = None  # a summary.PolicyTracker for a learning run
     learn: bool = True
     battery_every: int = 1  # steps between battery reads (0: none)
-    program_time: bool = True  # wait the task's PROGRAM_TIME_MS (simulated bricks only)
+    program_time: bool = True  # wait the controller's PROGRAM_TIME_MS (simulated bricks only)
     done: int = 0
 
     def _emit(self, event: StepEvent) -> None:
@@ -165,7 +169,7 @@ class RunLoop:
         self.done = self.start - 1
         brick = self.brick
         for step in range(self.start, self.n_steps + 1):
-            reflex_step(self.task, brick, step)
+            reflex_step(self.controller, brick, step)
             row = reflex_row(step, brick.current_tick(), self.row_tail())
             self._emit(StepEvent(step, None, None, None, None, row))
 
@@ -173,14 +177,19 @@ class RunLoop:
         from nxtsim.runner.steps_csv import learning_row
 
         self.done = self.start - 1
-        task, learner, brick, tracker = self.task, self.learner, self.brick, self.tracker
+        controller, learner, brick, tracker = (
+            self.controller,
+            self.learner,
+            self.brick,
+            self.tracker,
+        )
         battery_every, row_tail = self.battery_every, self.row_tail
-        s = first_state(task, brick)
+        s = first_state(controller, brick)
         sarsa = learner.algorithm == "sarsa"
         choice = learner.select_action(s) if sarsa else None
         for step in range(self.start, self.n_steps + 1):
             rec = learning_step(
-                task,
+                controller,
                 learner,
                 brick,
                 s,

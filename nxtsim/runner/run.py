@@ -1,8 +1,8 @@
-"""A run: a task on a Brick, logged step by step, checkpointed, resumable.
+"""A run: a controller on a Brick, logged step by step, checkpointed, resumable.
 
 For a :class:`~nxtsim.controller.template.QLearningController` each step is paper Fig. 1
 (:func:`nxtsim.learning.step.learning_step`); a reflex :class:`~nxtsim.controller.template.Controller`
-gets one ``control`` call per step. :func:`run_task` puts the pieces together: the options
+gets one ``control`` call per step. :func:`run_controller` puts the pieces together: the options
 (:mod:`~nxtsim.runner.options`), the brick or Simulation (:mod:`~nxtsim.runner.setup`), the loop
 (:mod:`~nxtsim.runner.loop`) and its sinks, one module each: ``steps.csv``
 (:mod:`~nxtsim.runner.steps_csv`), ``checkpoint.json`` (:mod:`~nxtsim.runner.checkpoint`), the
@@ -14,7 +14,7 @@ the Octave ``<task>.log`` (:mod:`~nxtsim.runner.octave_log`) and ``learning.png`
 Resuming a simulated run re-runs it deterministically from step 1 and checks every regenerated row
 against the rows already logged (any difference means the code, arena or options changed, and the
 resume is refused), then continues: the result is the uninterrupted run, bit for bit. A run on a
-real brick resumes from ``checkpoint.json``, checked against the task and the log, and then learns from
+real brick resumes from ``checkpoint.json``, checked against the controller and the log, and then learns from
 every row logged after it (:mod:`~nxtsim.runner.resume`): the robot's steps cannot be replayed,
 so none is dropped. A resume reads and checks the whole folder before it changes any file in it,
 so a refused resume leaves the folder as it was; a finished run is reported complete, and
@@ -32,10 +32,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from nxtsim.controller.deprecation import renamed_names
 from nxtsim.controller.registry import load_controller
 from nxtsim.controller.template import QLearningController
 from nxtsim.errors import ControllerError, LinkError, RunError
-from nxtsim.learning.step import call_task, new_task
+from nxtsim.learning.step import call_controller, new_controller
 from nxtsim.robot.ports import OUT_BC
 from nxtsim.runner.checkpoint import CheckpointSink, load_exploit_learner, save_checkpoint
 from nxtsim.runner.finish import RunResult
@@ -73,7 +74,7 @@ __all__ = [
     "RunOptions",
     "RunResult",
     "StopRun",
-    "run_task",
+    "run_controller",
     "resume_options",
     "make_learner",
     "STEP_COLUMNS",
@@ -81,7 +82,7 @@ __all__ = [
 ]
 
 
-def run_task(
+def run_controller(
     opts: RunOptions | None = None,
     *,
     resume: str | Path | None = None,
@@ -95,7 +96,7 @@ def run_task(
     exit_at_once: bool = False,
     **kwargs,
 ) -> RunResult:
-    """Run a task as ``nxtsim run`` does; returns the summary.
+    """Run a controller as ``nxtsim run`` does; returns the summary.
 
     ``opts`` (or keyword arguments of :class:`RunOptions`) say what to run. ``resume`` continues
     the run in that folder (the only keyword then allowed is ``steps``, which extends it); a run
@@ -273,7 +274,7 @@ class _Run:
         hint = f": continue with: nxtsim run --resume {self.out}" if self.out else ""
         stop = StopOnSignal(self.cls.SOURCE, exit_at_once=self.exit_at_once, resume_hint=hint)
         loop = RunLoop(
-            task=new_task(self.cls),
+            controller=new_controller(self.cls),
             brick=recording,
             start=start,
             n_steps=self.n_steps,
@@ -290,16 +291,16 @@ class _Run:
         try:
             try:
                 status, message = self._loop(loop, stop, target, csv, bar)
-            except ControllerError as exc:  # the task failed: save what it learned, say so
-                raise self._task_failed(loop, csv, exc) from None
+            except ControllerError as exc:  # the controller failed: save what it learned, say so
+                raise self._controller_failed(loop, csv, exc) from None
             wall = time.perf_counter() - t0
             replaying = loop.done < csv.written_upto  # stopped before the log's end
             return self._finish(loop, target, status, message, wall, plots, not replaying)
         except OSError as exc:  # a full disk, a folder removed under the run...
             raise write_failed(self.out, exc) from None
 
-    def _task_failed(self, loop: RunLoop, csv, exc: ControllerError) -> ControllerError:
-        """The error of a task method that failed (``finish`` too), once the checkpoint of the
+    def _controller_failed(self, loop: RunLoop, csv, exc: ControllerError) -> ControllerError:
+        """The error of a controller method that failed (``finish`` too), once the checkpoint of the
         last whole step is saved (unless the run was still replaying its log): the run is not
         complete, and the message says how to resume it."""
         out = self.out
@@ -311,20 +312,20 @@ class _Run:
         if out is None or loop.done == 0:  # nothing to resume: the run starts over
             return exc
         return ControllerError(
-            f"{exc}; the run stopped at step {loop.done}, not complete: after fixing the task, "
+            f"{exc}; the run stopped at step {loop.done}, not complete: after fixing the controller, "
             f"continue with: nxtsim run --resume {out}"
         )
 
     def _loop(self, loop: RunLoop, stop, target: RunTarget, csv, bar) -> tuple[str, str | None]:
-        """Setup, the steps and (when all are done) the task's ``finish``, under ``stop``."""
+        """Setup, the steps and (when all are done) the controller's ``finish``, under ``stop``."""
         status, message = "complete", None
         loop.done = loop.start - 1
         try:
             with stop:
-                call_task(loop.task, "setup", loop.brick)
+                call_controller(loop.controller, "setup", loop.brick)
                 loop.run_learning() if self.learning else loop.run_reflex()
                 loop.done = self.n_steps
-                call_task(loop.task, "finish", loop.brick)
+                call_controller(loop.controller, "finish", loop.brick)
         except (KeyboardInterrupt, StopRun) as exc:
             status = "interrupted"
             message = (
@@ -393,3 +394,7 @@ class _Run:
             arena = target.sim.arena if target.sim is not None else None
             files = write_run_files(self, summary, learner, timing, arena, plots and steps_done > 0)
         return RunResult(summary, self.out, sps, status, message, learner, files)
+
+
+#: the name of nxtsim 0.1 (a controller was a "task"), deprecated for one release
+__getattr__ = renamed_names(__name__, {"run_task": "run_controller"})

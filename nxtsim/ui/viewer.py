@@ -1,6 +1,6 @@
 """The live pygame viewer: watch a run learn (``nxtsim view``), and record it.
 
-:class:`LiveViewer` watches a run of :func:`nxtsim.runner.run.run_task` through its ``on_step``
+:class:`LiveViewer` watches a run of :func:`nxtsim.runner.run.run_controller` through its ``on_step``
 hook, with the brick's three buttons (single step, exploit, save and stop), pause, speed from real
 time to as fast as it goes (frames are skipped; the learning never waits for the frame rate) and a
 key-help overlay. Its handlers take plain pygame events, so tests drive them with synthetic ones
@@ -65,7 +65,7 @@ _LIVE_HELP = [
 
 
 class LiveViewer:
-    """Watches a run of ``run_task`` through its ``on_step`` hook and draws it on ``surface``.
+    """Watches a run of ``run_controller`` through its ``on_step`` hook and draws it on ``surface``.
 
     ``window`` True flips the display after each frame; False renders off-screen (recording, tests).
     ``events`` returns the pending pygame events (default ``pygame.event.get``), so tests feed it
@@ -203,7 +203,7 @@ class LiveViewer:
 
     # -------------------------------------------------------------- the run's hook
     def on_step(self, info: dict) -> None:
-        """``run_task``'s ``on_step``: take the step in, draw when a frame is due, obey the keys."""
+        """``run_controller``'s ``on_step``: take the step in, draw when a frame is due, obey the keys."""
         from nxtsim.runner.loop import StopRun
 
         self.info = info
@@ -388,7 +388,7 @@ def view_run(
     ``window=False`` everything is drawn off-screen (``record`` then keeps the pictures).
     """
     from nxtsim.controller.registry import load_controller
-    from nxtsim.runner.run import resume_options, run_task
+    from nxtsim.runner.run import resume_options, run_controller
 
     if resume is not None:
         opts = resume_options(resume)
@@ -420,7 +420,7 @@ def view_run(
         n_steps=n_steps,
     )
     try:
-        result = run_task(
+        result = run_controller(
             None if resume is not None else opts,
             resume=resume,
             sim=sim,

@@ -7,7 +7,7 @@ from nxtsim.analysis.motor_fit import fit_motors
 from nxtsim.analysis.real_log import read_run
 from nxtsim.errors import ModelError
 from nxtsim.robot.spec import RobotSpec
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 
 ROBOT = {"motor_speed_per_volt_dps": 85.0, "motor_gain_right": 0.98}
 
@@ -17,7 +17,7 @@ def logs(tmp_path_factory):
     base = tmp_path_factory.mktemp("cal")
     out = []
     for task in ("wander-1", "wander-2"):
-        r = run_task(
+        r = run_controller(
             RunOptions(
                 controller=task, steps=1500, seed=4, out=str(base / task), robot=dict(ROBOT)
             ),
@@ -71,7 +71,7 @@ def test_cli_writes_a_robot_file_run_accepts(logs, tmp_path):
 
 
 def test_logs_that_cannot_calibrate_say_why(tmp_path):
-    short = run_task(
+    short = run_controller(
         RunOptions(controller="wander-1", steps=10, out=str(tmp_path / "s")), plots=False
     )
     with pytest.raises(ModelError, match="calibration needs at least"):
@@ -79,7 +79,7 @@ def test_logs_that_cannot_calibrate_say_why(tmp_path):
     (short.out / "steps.csv").write_text("step,time_ms,s,a\n1,250,s1,a4\n")
     with pytest.raises(ModelError, match=r"battery_mv, enc_left, enc_right"):
         calibrate([short.out])
-    demo = run_task(
+    demo = run_controller(
         RunOptions(controller="bumper_demo", steps=10, out=str(tmp_path / "d")), plots=False
     )
     with pytest.raises(ModelError, match="declares no WHEEL_POWERS"):

@@ -151,12 +151,12 @@ def test_calibrated_robots_free_the_bar_as_the_real_ones_do(tmp_path):
 @pytest.fixture(scope="module")
 def short_log(tmp_path_factory) -> Path:
     """A simulated random walk of a non-default robot: motors to recover, few contacts."""
-    from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.runner.run import RunOptions, run_controller
 
     out = tmp_path_factory.mktemp("cal") / "walk"
     robot = {"motor_speed_per_volt_dps": 120.0, "motor_time_constant_ms": 30.0,
              "motor_gain_right": 0.98}  # fmt: skip
-    run_task(RunOptions(controller="random_walk", steps=300, seed=2, out=str(out), robot=robot),
+    run_controller(RunOptions(controller="random_walk", steps=300, seed=2, out=str(out), robot=robot),
              plots=False)  # fmt: skip
     return out
 
@@ -251,10 +251,10 @@ def test_the_links_delay_is_taken_out_of_the_time_constants(tmp_path):
     robot file has no latency (the robot under NXC on the brick has no link)."""
     from nxtsim.analysis.calibration import CalibrationOptions, calibrate_runs
     from nxtsim.analysis.real_log import read_run
-    from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.runner.run import RunOptions, run_controller
 
     robot = {"motor_time_constant_ms": 30.0, "command_latency_ms": 30.0}
-    run_task(RunOptions(controller="random_walk", steps=400, seed=4, out=str(tmp_path / "sim"),
+    run_controller(RunOptions(controller="random_walk", steps=400, seed=4, out=str(tmp_path / "sim"),
                         robot=robot), plots=False)  # fmt: skip
     linked = _as_linked_log(tmp_path / "sim", tmp_path / "linked", 3.0, 10.0)
     assert read_run(linked).link_delay_ms == pytest.approx(30.0)

@@ -30,7 +30,7 @@ from nxtsim.arena.geometry import point_in_polygon  # noqa: E402
 from nxtsim.cli import build_parser  # noqa: E402
 from nxtsim.commands.run import options_from_args  # noqa: E402
 from nxtsim.errors import NxtsimError  # noqa: E402
-from nxtsim.runner.run import run_task  # noqa: E402
+from nxtsim.runner.run import run_controller  # noqa: E402
 from nxtsim.ui.viewer import build_simulation  # noqa: E402
 
 
@@ -70,7 +70,7 @@ def run_case(case: dict, folder: str) -> dict:
             if not point_in_polygon((x, y), enclosure):
                 raise _Outside(f"step {info['step']}: axle centre ({x:.1f}, {y:.1f}) is outside")
 
-        result = run_task(opts, sim=sim, on_step=check, plots=False, write_files=False)
+        result = run_controller(opts, sim=sim, on_step=check, plots=False, write_files=False)
         return {"outcome": "ran", "steps": result.summary["steps"]}
     except NxtsimError as exc:
         return {"outcome": "error", "type": type(exc).__name__, "message": str(exc)[:300]}

@@ -13,6 +13,7 @@ import nxtsim.controller.recorded as recorded
 import nxtsim.controller.registry as registry
 import nxtsim.controller.template as template
 import nxtsim.controller.wander as wander
+import nxtsim.runner.run as run
 
 OLD_MODULES = {
     "nxtsim.tasks.controller": template,
@@ -32,6 +33,7 @@ OLD_NAMES = [
     (recorded, "task_of_run", "controller_of_run"),
     (recorded, "recorded_task_fields", "recorded_controller_fields"),
     (checks, "check_task_class", "check_controller_class"),
+    (run, "run_task", "run_controller"),
 ]
 
 

@@ -9,7 +9,7 @@ import pytest
 from helpers import cli
 
 from nxtsim.controller.recorded import RecordedController, controller_of_run
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 from nxtsim.ui.replay import RunLog
 
 MARKER = "ran.txt"
@@ -30,7 +30,7 @@ def student_run(tmp_path_factory):
         + code.replace("from __future__ import annotations\n", "")
     )
     out = d / "run"
-    run_task(
+    run_controller(
         RunOptions(controller=str(src), arena="A", steps=300, seed=1, out=str(out)), plots=False
     )
     (d / MARKER).unlink()  # the run itself imported it, as it must

@@ -26,7 +26,7 @@ from pathlib import Path
 import pytest
 
 from nxtsim.cli import main
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 
 HANG_S = 5  # s: every case answers in well under a second
 MEMORY_HEADROOM = 1 << 30  # bytes of address space a case may add (reading /dev/zero needs all)
@@ -103,7 +103,7 @@ def device_zero(path: Path) -> Path:
 def made_run(tmp_path_factory) -> Path:
     """A complete simulated wander-1 run of STEPS steps (with its checkpoint)."""
     out = tmp_path_factory.mktemp("made") / "run"
-    run_task(RunOptions(steps=STEPS, out=str(out), checkpoint_every=10), plots=False)
+    run_controller(RunOptions(steps=STEPS, out=str(out), checkpoint_every=10), plots=False)
     return out
 
 
@@ -125,7 +125,9 @@ def interrupted(tmp_path) -> Path:
             raise StopRun("test")
 
     out = tmp_path / "part"
-    run_task(RunOptions(steps=STEPS, out=str(out), checkpoint_every=10), plots=False, on_step=stop)
+    run_controller(
+        RunOptions(steps=STEPS, out=str(out), checkpoint_every=10), plots=False, on_step=stop
+    )
     return out
 
 

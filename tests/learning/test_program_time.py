@@ -8,7 +8,7 @@ import pytest
 from nxtsim.controller.registry import load_controller
 from nxtsim.controller.template import QLearningController
 from nxtsim.robot.spec import RobotSpec
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 
 #: the states whose observation read the sonar (wander-2 reads it only with no bumper pressed)
 SONAR_READ = {"wander-1": set(), "wander-2": {"s1", "s5"}, "wander-3": None}  # None: every step
@@ -24,7 +24,7 @@ def test_a_step_lasts_step_time_plus_program_time_plus_its_reads(task, tmp_path)
     assert 5 <= cls.PROGRAM_TIME_MS <= 20  # display, tone and update: the sonar is charged per read
     read_ms = RobotSpec().sonar_read_ms
     assert 15 <= read_ms <= 30  # NXC's SensorUS alone costs 15-30 ms of brick time
-    run_task(RunOptions(controller=task, steps=40, seed=1, out=str(tmp_path)), plots=False)
+    run_controller(RunOptions(controller=task, steps=40, seed=1, out=str(tmp_path)), plots=False)
     with open(tmp_path / "steps.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     reads = SONAR_READ[task]
@@ -44,7 +44,7 @@ def test_a_slower_sonar_read_lengthens_only_the_steps_that_read_it(tmp_path):
         out = tmp_path / str(ms)
         opts = RunOptions(controller="wander-3", steps=5, seed=0, out=str(out),
                           robot={"sonar_read_ms": ms})  # fmt: skip
-        run_task(opts, plots=False)
+        run_controller(opts, plots=False)
         with open(out / "steps.csv", newline="") as f:
             times[ms] = [int(r["time_ms"]) for r in csv.DictReader(f)]
     assert times[30][-1] - times[15][-1] == 5 * 15

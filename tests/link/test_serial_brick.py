@@ -269,7 +269,7 @@ def test_bad_fault_spec_is_a_clear_error() -> None:
 
 @pytest.mark.slow
 def test_link_loss_mid_run_checkpoints_and_resume_continues(served, tmp_path) -> None:
-    from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.runner.run import RunOptions, run_controller
 
     s = served("disconnect:500", pty=False)  # about 100 steps in, once
     host, port = s.server.tcp_address
@@ -283,7 +283,7 @@ def test_link_loss_mid_run_checkpoints_and_resume_continues(served, tmp_path) ->
         time_scale=SCALE,
         checkpoint_every=50,
     )
-    first = run_task(opts, plots=False)
+    first = run_controller(opts, plots=False)
     assert first.status == "link-lost"
     assert (
         f"tcp:{host}:{port}" in first.message
@@ -294,7 +294,9 @@ def test_link_loss_mid_run_checkpoints_and_resume_continues(served, tmp_path) ->
     rows = (out / "steps.csv").read_text().splitlines()[1:]
     assert 50 < ck["step"] < 240 and ck["step"] == first.summary["steps"] == len(rows)
 
-    second = run_task(resume=out, plots=False)  # the same --brick, as `nxtsim run --resume DIR`
+    second = run_controller(
+        resume=out, plots=False
+    )  # the same --brick, as `nxtsim run --resume DIR`
     assert second.status == "complete" and second.summary["steps"] == 240
     rows = (out / "steps.csv").read_text().splitlines()[1:]
     assert [int(r.split(",")[0]) for r in rows] == list(range(1, 241))  # no step lost or doubled
@@ -317,11 +319,11 @@ def _step_figures(path) -> dict[str, float]:
 
 
 def _serial_run(served, tmp_path, controller: str, steps: int, seed: int, name: str):
-    from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.runner.run import RunOptions, run_controller
 
     s = served(seed=seed)
     s.place(*nxtsim.Simulation(arena="A", seed=seed).robot_pose())  # the default start
-    return run_task(
+    return run_controller(
         RunOptions(
             controller=controller,
             steps=steps,
@@ -341,7 +343,7 @@ def test_over_serial_the_robot_sees_the_world_the_simulation_shows(served, tmp_p
     contact, forward success) agrees within the noise of one run. A random walk, because a learner's own
     choices would make two runs of one seed part ways; many-seed learning figures:
     ``python -m nxtsim.benchmarks.serial_bench compare``."""
-    from nxtsim.runner.run import RunOptions, run_task
+    from nxtsim.runner.run import RunOptions, run_controller
 
     steps, seed = 800, 2
     # the two runs part after a few steps (the link's timing), so the serial run is compared with
@@ -350,7 +352,7 @@ def test_over_serial_the_robot_sees_the_world_the_simulation_shows(served, tmp_p
     sims = []
     for k in range(8):
         out = tmp_path / f"sim{k}"
-        run_task(
+        run_controller(
             RunOptions(controller="random_walk", steps=steps, seed=k, out=str(out)), plots=False
         )
         sims.append(_step_figures(out / "steps.csv"))

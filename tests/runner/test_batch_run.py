@@ -6,7 +6,7 @@ import pytest
 
 from nxtsim.errors import RunError
 from nxtsim.runner.batch import run_batch
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 
 
 @pytest.mark.parametrize("task", ["wander-1", "wander-2"])
@@ -17,11 +17,11 @@ def test_each_robot_of_a_batch_runs_its_single_run(task, tmp_path):
     runs = run_batch(options, on_step=lambda st: rows[st.index].append(st.row()))
     for n, seed in enumerate(seeds):
         out = tmp_path / f"{task}-{seed}"
-        single = run_task(RunOptions(controller=task, arena="A", steps=steps, seed=seed,
+        single = run_controller(RunOptions(controller=task, arena="A", steps=steps, seed=seed,
                                      out=str(out)), plots=False)  # fmt: skip
         logged = (out / "steps.csv").read_text(encoding="utf-8").splitlines()[1:]  # the rows
         assert rows[n] == logged, f"seed {seed}: steps.csv rows differ"
-        alone = run_task(RunOptions(controller=task, arena="A", steps=steps, seed=seed),
+        alone = run_controller(RunOptions(controller=task, arena="A", steps=steps, seed=seed),
                          write_files=False)  # fmt: skip
         assert runs[n].summary == alone.summary
         assert runs[n].learner.state_dict() == single.learner.state_dict()

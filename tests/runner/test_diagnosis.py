@@ -5,11 +5,11 @@ from __future__ import annotations
 from helpers import cli
 
 from nxtsim.runner.diagnosis import why_not_learned
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 
 
 def _run(tmp_path, seed):
-    result = run_task(RunOptions(seed=seed, out=str(tmp_path / f"s{seed}")), plots=False)
+    result = run_controller(RunOptions(seed=seed, out=str(tmp_path / f"s{seed}")), plots=False)
     return result.summary, result.out / "steps.csv"
 
 

@@ -23,7 +23,7 @@ import pytest
 
 from nxtsim.analysis.reproduce import format_report, reproduce
 from nxtsim.runner.batch import run_batch
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 
 GOLDEN = Path(__file__).resolve().parents[1] / "golden_outputs.json"
 UPDATE = os.environ.get("NXTSIM_UPDATE_GOLDEN") == "1"
@@ -102,7 +102,7 @@ def _check(golden: dict, name: str, digests: dict[str, str]) -> None:
 @pytest.mark.parametrize("name", list(RUNS))
 def test_a_run_writes_the_recorded_files(name, golden, tmp_path):
     out = tmp_path / "run"
-    run_task(RunOptions(steps=STEPS, out=str(out), **RUNS[name]), plots=False)
+    run_controller(RunOptions(steps=STEPS, out=str(out), **RUNS[name]), plots=False)
     files = [
         "steps.csv",
         "summary.json",

@@ -10,7 +10,7 @@ import subprocess
 import pytest
 from helpers import cli, one_line_error
 
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 
 
 @pytest.fixture
@@ -54,7 +54,7 @@ def test_out_that_cannot_hold_a_run_is_one_line(tmp_path, mount):
 @pytest.mark.slow
 def test_a_full_disk_leaves_a_resumable_run(tmp_path, mount):
     whole = tmp_path / "whole"
-    run_task(RunOptions(steps=1500, out=str(whole)), plots=False)
+    run_controller(RunOptions(steps=1500, out=str(whole)), plots=False)
     disk = mount("size=64k")
     out = disk / "run"
     line = one_line_error(cli("run", "--steps", "1500", "--out", str(out), "--no-plots"))

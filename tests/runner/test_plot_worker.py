@@ -9,14 +9,14 @@ import sys
 import pytest
 
 from nxtsim.runner import plot_worker
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 
 pytestmark = pytest.mark.skipif(plot_worker._cores() < 2, reason="the worker needs two cores")
 
 
 def _run(tmp_path, name, plots):
     out = tmp_path / name
-    run_task(RunOptions(steps=120, seed=4, out=str(out)), plots=plots)
+    run_controller(RunOptions(steps=120, seed=4, out=str(out)), plots=plots)
     return {p: (out / p).read_bytes() for p in ("learning.png", "trajectory.png")}
 
 
@@ -60,5 +60,5 @@ def test_a_run_that_fails_ends_its_worker(tmp_path, monkeypatch):
         raise RuntimeError("a hook that fails at the first step")
 
     with pytest.raises(RuntimeError, match="hook that fails"):
-        run_task(RunOptions(steps=10, out=str(tmp_path / "x")), plots="worker", on_step=fail)
+        run_controller(RunOptions(steps=10, out=str(tmp_path / "x")), plots="worker", on_step=fail)
     assert len(started) == 1 and started[0].poll() is not None  # started, and ended

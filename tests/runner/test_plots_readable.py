@@ -23,7 +23,7 @@ from nxtsim.analysis.plots import (  # noqa: E402
 from nxtsim.analysis.sweep import make_units, run_sweep  # noqa: E402
 from nxtsim.arena.model import Arena  # noqa: E402
 from nxtsim.runner.plots import learning_figure, trajectory_figure  # noqa: E402
-from nxtsim.runner.run import RunOptions, run_task  # noqa: E402
+from nxtsim.runner.run import RunOptions, run_controller  # noqa: E402
 
 
 def _luminance(rgb) -> float:
@@ -93,7 +93,7 @@ def test_learning_curves_are_small_multiples(sweep):
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("run") / "w1"
-    result = run_task(
+    result = run_controller(
         RunOptions(controller="wander-1", steps=600, seed=0, out=str(out)), plots=False
     )
     return out, result.summary

@@ -10,7 +10,7 @@ import pytest
 from helpers import cli
 from PIL import Image
 
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 from nxtsim.ui.drawing import COLORS
 from nxtsim.ui.recording import FRAME_BUDGET, GIF_COLOURS, Recorder
 from nxtsim.ui.viewer import view_run
@@ -26,7 +26,7 @@ def mp4_frames(path) -> tuple[dict, int]:
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs") / "w1"
-    run_task(
+    run_controller(
         RunOptions(controller="wander-1", arena="A", steps=120, seed=2, out=str(out)), plots=False
     )
     return out

@@ -14,7 +14,7 @@ from helpers import cli
 from nxtsim.errors import RunError
 from nxtsim.runner.loop import StopRun
 from nxtsim.runner.resume import RunAlreadyComplete
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 
 STEPS = 300
 
@@ -35,14 +35,14 @@ def stop_at(step):
 def whole(tmp_path_factory):
     """An uninterrupted run, the reference every resumed one must equal byte for byte."""
     out = tmp_path_factory.mktemp("whole") / "run"
-    run_task(RunOptions(steps=STEPS, out=str(out), checkpoint_every=100), plots=False)
+    run_controller(RunOptions(steps=STEPS, out=str(out), checkpoint_every=100), plots=False)
     return out
 
 
 def interrupted(tmp_path, at=200):
     out = tmp_path / "part"
     opts = RunOptions(steps=STEPS, out=str(out), checkpoint_every=100)
-    assert run_task(opts, plots=False, on_step=stop_at(at)).status == "interrupted"
+    assert run_controller(opts, plots=False, on_step=stop_at(at)).status == "interrupted"
     return out
 
 
@@ -59,13 +59,13 @@ def test_a_refused_resume_leaves_every_file_as_it_was(tmp_path, whole):
     (out / "run.json").write_text(json.dumps(changed))
     before = snapshot(out)
     with pytest.raises(RunError, match="replays differently.*left as it was"):
-        run_task(resume=out, plots=False)
+        run_controller(resume=out, plots=False)
     assert snapshot(out) == before
     proc = cli("run", "--resume", str(out), "--no-plots", timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     assert snapshot(out) == before
     (out / "run.json").write_text(good)  # put it back: the log was kept, the resume completes
-    assert run_task(resume=out, plots=False).status == "complete"
+    assert run_controller(resume=out, plots=False).status == "complete"
     assert_same_as(out, whole)
 
 
@@ -73,7 +73,7 @@ def test_a_torn_last_row_is_repaired(tmp_path, whole):
     out = interrupted(tmp_path)
     with open(out / "steps.csv", "a", encoding="utf-8") as f:
         f.write("201,50250,s1,a4,s1,1,explo")  # the disk filled up in the middle of a row
-    assert run_task(resume=out, plots=False).status == "complete"
+    assert run_controller(resume=out, plots=False).status == "complete"
     assert_same_as(out, whole)
 
 
@@ -101,7 +101,7 @@ def test_run_json_is_checked_and_a_bad_one_changes_nothing(tmp_path, content, sh
     (out / "run.json").write_text(content)
     before = snapshot(out)
     with pytest.raises(RunError) as info:
-        run_task(resume=out, plots=False)
+        run_controller(resume=out, plots=False)
     assert shown in str(info.value) and "\n" not in str(info.value), info.value
     proc = cli("run", "--resume", str(out), "--no-plots", timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
@@ -115,22 +115,22 @@ def test_a_gap_in_the_log_is_refused(tmp_path):
     (out / "steps.csv").write_text("".join(lines[:11] + lines[21:]))  # rows 11-20 gone
     before = snapshot(out)
     with pytest.raises(RunError, match="line 12 should be step 11"):
-        run_task(resume=out, plots=False)
+        run_controller(resume=out, plots=False)
     assert snapshot(out) == before
 
 
 @pytest.mark.slow
 def test_a_finished_run_says_so_and_steps_extends_it(tmp_path, whole):
     out = tmp_path / "done"
-    run_task(RunOptions(steps=200, out=str(out), checkpoint_every=100), plots=False)
+    run_controller(RunOptions(steps=200, out=str(out), checkpoint_every=100), plots=False)
     before = snapshot(out)
     with pytest.raises(RunAlreadyComplete, match="complete: 200 of 200 steps"):
-        run_task(resume=out, plots=False)
+        run_controller(resume=out, plots=False)
     proc = cli("run", "--resume", str(out), "--no-plots", timeout=120)
     assert proc.returncode == 0 and "is complete: 200 of 200 steps" in proc.stdout, proc
     assert "steps/s" not in proc.stdout  # nothing was simulated again
     with pytest.raises(RunError, match="holds 200 steps but --steps asks for 150"):
-        run_task(resume=out, steps=150, plots=False)
+        run_controller(resume=out, steps=150, plots=False)
     assert snapshot(out) == before
     proc = cli("run", "--resume", str(out), "--steps", str(STEPS), "--no-plots", timeout=120)
     assert proc.returncode == 0, proc.stderr
@@ -150,7 +150,7 @@ def test_two_runs_in_one_folder_at_once_are_refused(tmp_path):
             time.sleep(0.05)
         before = (out / "run.json").read_bytes()
         with pytest.raises(RunError, match="another nxtsim is running in this folder"):
-            run_task(resume=out, plots=False)
+            run_controller(resume=out, plots=False)
         assert (out / "run.json").read_bytes() == before
     finally:
         proc.kill()
@@ -167,7 +167,7 @@ def test_no_temporary_file_is_left_and_another_writers_is_not_touched(tmp_path):
         if info["step"] == 1:
             (out / "checkpoint.json.tmp").write_text("someone else's")
 
-    run_task(RunOptions(steps=120, out=str(out), checkpoint_every=50), plots=False,
+    run_controller(RunOptions(steps=120, out=str(out), checkpoint_every=50), plots=False,
              on_step=another_writer)  # fmt: skip
     assert (out / "checkpoint.json.tmp").read_text() == "someone else's"
     assert sorted(p.name for p in out.iterdir() if p.name.endswith(".tmp")) == [
@@ -180,8 +180,8 @@ def test_no_temporary_file_is_left_and_another_writers_is_not_touched(tmp_path):
 def test_stopping_a_resume_while_it_replays_the_log_changes_nothing(tmp_path, whole):
     out = interrupted(tmp_path)
     before = snapshot(out)
-    result = run_task(resume=out, plots=False, on_step=stop_at(50))  # the log holds 200
+    result = run_controller(resume=out, plots=False, on_step=stop_at(50))  # the log holds 200
     assert result.status == "interrupted" and result.summary["task"] == "wander-1"
     assert snapshot(out) == before
-    assert run_task(resume=out, plots=False).status == "complete"
+    assert run_controller(resume=out, plots=False).status == "complete"
     assert_same_as(out, whole)

@@ -15,7 +15,7 @@ import nxtsim
 from nxtsim.errors import RunError
 from nxtsim.link.emulator import EmulatedNxt, EmulatorServer
 from nxtsim.runner.loop import StopRun
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 
 SCALE = 20.0  # the emulated brick runs 20 x real time, the run paces to match
 
@@ -68,7 +68,7 @@ def test_sigkill_keeps_every_logged_row_and_learns_from_it(device, tmp_path, che
     assert ck_step <= len(logged)
     if checkpoint_every > 400:
         assert ck_step == 0  # no checkpoint: every logged row is past it
-    result = run_task(resume=out, plots=False)
+    result = run_controller(resume=out, plots=False)
     assert result.status == "complete" and result.summary["steps"] == 400
     now = rows(out)
     assert now[: len(logged)] == logged  # every row the robot logged is kept as it was
@@ -88,13 +88,13 @@ def real_run(device, tmp_path):
 
     opts = RunOptions(controller="wander-2", steps=120, out=str(out), checkpoint_every=50,
                       brick=f"serial:{device}", time_scale=SCALE)  # fmt: skip
-    assert run_task(opts, plots=False, on_step=stop).status == "interrupted"
+    assert run_controller(opts, plots=False, on_step=stop).status == "interrupted"
     return out
 
 
 def _wander3_learner(tmp_path) -> dict:
     w3 = tmp_path / "w3"
-    run_task(RunOptions(controller="wander-3", steps=5, out=str(w3)), plots=False)
+    run_controller(RunOptions(controller="wander-3", steps=5, out=str(w3)), plots=False)
     return json.loads((w3 / "checkpoint.json").read_text())["learner"]
 
 
@@ -115,7 +115,7 @@ def test_a_checkpoint_that_does_not_fit_the_run_is_refused(real_run, tmp_path):
         ck_path.write_text(json.dumps(content))
         before = snapshot(real_run)
         with pytest.raises(RunError) as info:
-            run_task(resume=real_run, plots=False)
+            run_controller(resume=real_run, plots=False)
         assert shown in str(info.value), (shown, info.value)
         assert snapshot(real_run) == before
     ck_path.write_text(json.dumps({**good, "step": 0}))  # every row to be learned from
@@ -124,21 +124,21 @@ def test_a_checkpoint_that_does_not_fit_the_run_is_refused(real_run, tmp_path):
     (real_run / "steps.csv").write_text("".join(lines[:55] + [broken] + lines[56:]))
     before = snapshot(real_run)
     with pytest.raises(RunError, match="step 55: cannot learn from this row"):
-        run_task(resume=real_run, plots=False)
+        run_controller(resume=real_run, plots=False)
     assert snapshot(real_run) == before
     (real_run / "steps.csv").write_text("".join(lines))
     ck_path.write_text(json.dumps(good))
     (real_run / "steps.csv").write_text("".join(lines[:11]))  # shortened to 10 steps
     before = snapshot(real_run)
     with pytest.raises(RunError, match="at step 60, but steps.csv holds only 10 steps"):
-        run_task(resume=real_run, plots=False)
+        run_controller(resume=real_run, plots=False)
     assert snapshot(real_run) == before
 
 
 @pytest.mark.slow
 def test_a_resumed_real_run_continues_from_its_checkpoint(real_run):
     before = rows(real_run)
-    result = run_task(resume=real_run, plots=False)
+    result = run_controller(resume=real_run, plots=False)
     assert result.status == "complete" and rows(real_run)[:60] == before
     assert [int(r.split(",")[0]) for r in rows(real_run)] == list(range(1, 121))
     assert result.learner.step == 120

@@ -11,12 +11,12 @@ from helpers import cli
 from nxtsim.controller.registry import load_controller
 from nxtsim.errors import ControllerError
 from nxtsim.runner.octave_log import read_octave_log
-from nxtsim.runner.run import STEP_COLUMNS, RunOptions, run_task
+from nxtsim.runner.run import STEP_COLUMNS, RunOptions, run_controller
 
 
 def run(tmp_path, name, **kw):
     kw.setdefault("seed", 0)
-    return run_task(RunOptions(out=str(tmp_path / name), **kw), plots=kw.pop("plots", False))
+    return run_controller(RunOptions(out=str(tmp_path / name), **kw), plots=kw.pop("plots", False))
 
 
 @pytest.mark.slow
@@ -117,7 +117,7 @@ def test_resume_equals_uninterrupted(tmp_path):
         if info["step"] == stop_at:
             raise KeyboardInterrupt
 
-    part = run_task(
+    part = run_controller(
         RunOptions(
             controller="wander-1",
             steps=1500,
@@ -132,7 +132,7 @@ def test_resume_equals_uninterrupted(tmp_path):
     assert len((tmp_path / "part" / "steps.csv").read_text().splitlines()) == stop_at + 1
     ck = json.loads((tmp_path / "part" / "checkpoint.json").read_text())
     assert ck["step"] == stop_at
-    resumed = run_task(resume=tmp_path / "part", plots=False)
+    resumed = run_controller(resume=tmp_path / "part", plots=False)
     assert resumed.status == "complete"
     for name in ("steps.csv", "summary.json"):
         assert (tmp_path / "part" / name).read_bytes() == (whole.out / name).read_bytes(), name
@@ -198,7 +198,9 @@ def test_broken_controller_messages(tmp_path, kind):
         "    def obtain_reward(self, brick, s, a, sp):\n        return 0.0\n"
     )
     with pytest.raises(ControllerError) as info:
-        run_task(RunOptions(controller=str(path), steps=5, out=str(tmp_path / "r")), plots=False)
+        run_controller(
+            RunOptions(controller=str(path), steps=5, out=str(tmp_path / "r")), plots=False
+        )
     msg = str(info.value)
     assert str(path) in msg and "observe_state" in msg and expected in msg, msg
     proc = cli("run", str(path), "--steps", "5", "--out", str(tmp_path / "cli"), timeout=120)
@@ -325,7 +327,7 @@ def test_policy_reached_and_learned_steps_agree_with_the_log(tmp_path):
     for seed in range(6):  # runs that reach Table 5 and runs that do not: both must agree
         out = tmp_path / f"w1-{seed}"
         opts = RunOptions(controller="wander-1", steps=600, seed=seed, out=str(out))
-        s = run_task(opts, plots=False).summary
+        s = run_controller(opts, plots=False).summary
         flags = [policy_matches(parse_policy(p), expected)
                  for p in read_columns(out / "steps.csv", "policy")["policy"]]  # fmt: skip
         first = next((k + 1 for k, f in enumerate(flags) if f), None)

@@ -15,7 +15,7 @@ from nxtsim import S1, S2, S4
 from nxtsim.arena.model import Arena
 from nxtsim.controller.registry import load_controller
 from nxtsim.errors import ArenaError, PortError, RobotConfigError
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 from nxtsim.sim.devices import device_marks
 from nxtsim.sim.devices.light import percent_of_raw, raw_of_percent
 from nxtsim.ui.drawing import COLORS, marking_color
@@ -186,7 +186,7 @@ def test_line_follower_stays_on_the_tape(tmp_path):
 
 def test_summary_of_an_arena_without_markings_has_no_line_key():
     opts = RunOptions(controller="bumper_demo", arena="A", steps=5, seed=0)
-    result = run_task(opts, plots=False, write_files=False)
+    result = run_controller(opts, plots=False, write_files=False)
     assert not any(k.startswith("line_") for k in result.summary)
 
 

@@ -16,7 +16,7 @@ from nxtsim import OUT_BC
 from nxtsim.arena.model import Arena
 from nxtsim.controller.registry import load_controller
 from nxtsim.errors import DisplayError
-from nxtsim.runner.run import RunOptions, run_task
+from nxtsim.runner.run import RunOptions, run_controller
 from nxtsim.ui.drawing import COLORS, SPEEDS, bumper_polylines
 from nxtsim.ui.replay import ReplayViewer, RunLog
 from nxtsim.ui.viewer import LiveViewer, Recorder, build_simulation, open_window, view_run
@@ -92,7 +92,7 @@ def test_screenshot_of_a_run(arena, controller, tmp_path):
     sim = build_simulation(opts)
     surf = pygame.Surface(SIZE)
     viewer = LiveViewer(sim, load_controller(controller), surf, speed=math.inf)
-    result = run_task(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
+    result = run_controller(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
     assert result.status == "complete"
     viewer.render()
     pygame.image.save(surf, str((SHOTS or tmp_path) / f"view_{arena}.png"))
@@ -144,7 +144,7 @@ class Script:
 
 def test_viewer_writes_the_headless_files(tmp_path):
     opts = dict(controller="wander-1", arena="A", steps=60, seed=5)
-    run_task(RunOptions(**opts, out=str(tmp_path / "headless")), plots=False)
+    run_controller(RunOptions(**opts, out=str(tmp_path / "headless")), plots=False)
     ropts = RunOptions(**opts, out=str(tmp_path / "viewed"))
     sim = build_simulation(ropts)
     script = Script([_key(pygame.K_SPACE)], [_key(pygame.K_n)], [_key(pygame.K_SPACE)])
@@ -157,7 +157,7 @@ def test_viewer_writes_the_headless_files(tmp_path):
         sleep=lambda s: None,
         max_fps=1e9,  # a frame after every step: the most the viewer can interfere
     )
-    result = run_task(ropts, sim=sim, on_step=viewer.on_step, plots=False)
+    result = run_controller(ropts, sim=sim, on_step=viewer.on_step, plots=False)
     assert result.status == "complete" and not script.batches and not viewer.paused
     assert viewer.frames >= 60
     for name in ("steps.csv", "summary.json", "checkpoint.json"):
@@ -188,7 +188,7 @@ def test_single_step_pauses_after_each_step(tmp_path):
         sleep=lambda s: None,
         speed=math.inf,
     )
-    result = run_task(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
+    result = run_controller(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
     assert result.status == "interrupted"
     assert result.summary["steps"] <= 5 and viewer.paused
 
@@ -204,7 +204,7 @@ def test_save_and_stop_keeps_the_checkpoint(tmp_path):
         speed=math.inf,
         max_fps=1e9,
     )
-    result = run_task(opts, sim=sim, on_step=viewer.on_step, plots=False)
+    result = run_controller(opts, sim=sim, on_step=viewer.on_step, plots=False)
     assert result.status == "interrupted" and result.summary["steps"] == 2
     assert (tmp_path / "r" / "checkpoint.json").exists()
 
@@ -226,7 +226,7 @@ def test_exploit_button_switches_off_exploration():
         strategies.append(info["strategy"])
         viewer.on_step(info)
 
-    run_task(opts, sim=sim, on_step=hook, plots=False, write_files=False)
+    run_controller(opts, sim=sim, on_step=hook, plots=False, write_files=False)
     assert viewer.exploit and set(strategies[1:]) == {"exploit"}
     viewer.handle_event(_key(pygame.K_e))
     assert not viewer.exploit and viewer.learner.exploration.epsilon == pytest.approx(0.3)
@@ -269,7 +269,7 @@ def test_reflex_controller_and_real_time_pacing():
         clock=lambda: now[0],
         sleep=lambda s: now.__setitem__(0, now[0] + s),
     )
-    run_task(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
+    run_controller(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
     assert now[0] == pytest.approx(40 * 0.25 / 25, rel=0.05)
     viewer.render()
     assert viewer.layout is None
@@ -321,7 +321,7 @@ def test_no_display_from_the_command_line(tmp_path):
 
 def test_replay_shows_the_logged_poses_frame_by_frame(tmp_path):
     out = tmp_path / "run"
-    result = run_task(
+    result = run_controller(
         RunOptions(controller="wander-1", arena="A", steps=80, seed=4, out=str(out)), plots=False
     )
     log = RunLog.load(out)
@@ -347,7 +347,7 @@ def test_replay_shows_the_logged_poses_frame_by_frame(tmp_path):
 
 def test_replay_controls_scrub_and_play(tmp_path):
     out = tmp_path / "run"
-    run_task(
+    run_controller(
         RunOptions(controller="wander-2", arena="C", steps=50, seed=0, out=str(out)), plots=False
     )
     rv = ReplayViewer(RunLog.load(out), pygame.Surface(SIZE), speed=10)
@@ -386,7 +386,7 @@ def test_window_path_under_the_dummy_driver():
         viewer = LiveViewer(
             sim, load_controller("wander-1"), surface, speed=math.inf, window=True, max_fps=1e9
         )
-        run_task(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
+        run_controller(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
         assert viewer.frames >= 20
         viewer.events = Script([_key(pygame.K_t)], [_key(pygame.K_ESCAPE)])
         viewer.sleep = lambda s: None
@@ -441,7 +441,7 @@ def test_after_the_run_s_closes_and_a_step_key_says_the_run_is_over():
         viewer = LiveViewer(
             sim, load_controller("wander-1"), surface, speed=math.inf, window=True, max_fps=1e9
         )
-        run_task(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
+        run_controller(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
         texts = []
         viewer.sleep = lambda s: texts.append(viewer.hold_text)
         viewer.events = Script(

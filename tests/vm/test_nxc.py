@@ -21,7 +21,7 @@ from nxtsim.learning.fixedpoint import FP_DEFAULT
 from nxtsim.learning.policy import policy_matches
 from nxtsim.learning.qlearning import Learner
 from nxtsim.runner.octave_log import read_octave_log
-from nxtsim.runner.run import run_task
+from nxtsim.runner.run import run_controller
 
 ROOT = Path(__file__).resolve().parents[2]
 NXC = ROOT / "nxc"
@@ -269,7 +269,7 @@ def test_policy_statistics_over_20_seeds_agree_with_the_python_wander1(tmp_path)
     with ThreadPoolExecutor(max_workers=2) as pool:
         nxc = sum(pool.map(nxc_match, range(STAT_SEEDS)))
     python = sum(
-        run_task(
+        run_controller(
             controller="wander-1", steps=STAT_STEPS, seed=seed, write_files=False, plots=False
         ).summary["expected_policy_match"]
         for seed in range(PYTHON_SEEDS)

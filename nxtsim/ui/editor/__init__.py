@@ -79,7 +79,7 @@ class Editor(EditorView, ToolEvents, ArenaEdit):
     ):
         """Run ``controller`` on the arena as it is now (no files written); returns the RunResult."""
         from nxtsim.controller.registry import load_controller
-        from nxtsim.runner.run import RunOptions, run_task
+        from nxtsim.runner.run import RunOptions, run_controller
         from nxtsim.sim.simulation import Simulation
         from nxtsim.ui.viewer import LiveViewer
 
@@ -88,7 +88,9 @@ class Editor(EditorView, ToolEvents, ArenaEdit):
         cls = load_controller(controller)
         viewer = LiveViewer(sim, cls, self.surface, speed=speed, window=window, n_steps=steps)
         opts = RunOptions(controller=controller, arena=arena.name, steps=steps, seed=seed)
-        result = run_task(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
+        result = run_controller(
+            opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False
+        )
         if window and result.status == "complete":
             viewer.hold()
         self.message = f"test drive: {cls.NAME}, {result.summary['steps']} steps ({result.status})"
