@@ -1,11 +1,12 @@
 """Gymnasium environments: the paper's tasks ``nxtsim/Wander1-v0``, ``Wander2-v0``, ``Wander3-v0``
-and any task at all as ``nxtsim/Task-v0`` (``task=`` a built-in name, a ``.py`` path or a folder).
+and any controller's task as ``nxtsim/Task-v0`` (``task=`` a controller: a built-in name, a ``.py``
+path or a folder).
 
-Each environment is a task of the registry (:mod:`nxtsim.controller.registry`) on a fresh :class:`~nxtsim.sim.simulation.Simulation`:
-an action runs the task's ``execute_action`` for ``STEP_TIME`` ms of simulated time; the
+Each environment is a controller of the registry (:mod:`nxtsim.controller.registry`) on a fresh
+:class:`~nxtsim.sim.simulation.Simulation`: an action runs the controller's ``execute_action`` for ``STEP_TIME`` ms of simulated time; the
 observation is ``observe_state`` and the reward ``obtain_reward`` (paper 4.3.1, Table 2). Gymnasium
 numbers from 0, the paper from 1: observation ``k`` is state ``s{k+1}``, action ``k`` is ``a{k+1}``.
-Episodes are truncated after the task's ``N_STEPS``. Needs the optional extra ``nxtsim[gym]``::
+Episodes are truncated after the controller's ``N_STEPS``. Needs the optional extra ``nxtsim[gym]``::
 
     import gymnasium as gym
     import nxtsim.gym  # registers the environments
@@ -56,15 +57,16 @@ __all__ = ["NxtTaskEnv", "NxtTaskVectorEnv", "ENV_IDS", "TASK_ENV_ID"]
 
 #: the paper's tasks by environment id (``wander-1`` is ``nxtsim/Wander1-v0``)
 ENV_IDS = {f"nxtsim/{name.replace('-', '').capitalize()}-v0": name for name in PAPER_TASKS}
-#: any task of the registry: ``gym.make(TASK_ENV_ID, task="wander4.py")``
+#: any controller of the registry: ``gym.make(TASK_ENV_ID, task="wander4.py")``
 TASK_ENV_ID = "nxtsim/Task-v0"
 
 
 class NxtTaskEnv(gym.Env):
-    """A Q-learning task of nxtsim as a Gymnasium environment (Discrete observations and actions).
+    """The task of a Q-learning controller as a Gymnasium environment (Discrete observations
+    and actions).
 
     Parameters: ``task`` (a controller name or path), ``arena`` (``A``, ``B``, ``C`` or a file),
-    ``max_steps`` (default the task's ``N_STEPS``), ``robot`` (RobotSpec overrides), and
+    ``max_steps`` (default the controller's ``N_STEPS``), ``robot`` (RobotSpec overrides), and
     ``render_mode`` ``"rgb_array"`` (a frame from nxtsim's viewer, pygame imported only then).
     """
 

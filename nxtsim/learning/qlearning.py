@@ -260,7 +260,7 @@ class Learner:
         if fixed:
             alpha_fp = self.alpha_schedule.alpha_fixed(step, visits, fp)
             r_fp = self._r_fixed.get(r)
-            if r_fp is None:  # the rewards of a task are few: convert each once
+            if r_fp is None:  # the rewards of a controller are few: convert each once
                 r_fp = self._r_fixed[r] = to_fixed(r, fp)
             new, ov = q_update_fixed(row[j], r_fp, target, alpha_fp, self.gamma_fp, fp, self.bits)
             alpha_used = alpha_fp / fp

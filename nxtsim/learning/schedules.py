@@ -19,7 +19,7 @@ __all__ = [
     "alpha_from_dict",
 ]
 
-#: the alpha schedules a task or a run may name (``--alpha-schedule``)
+#: the alpha schedules a controller or a run may name (``--alpha-schedule``)
 ALPHA_SCHEDULE_NAMES = ("constant", "inverse-visits", "decreasing")
 
 
@@ -115,7 +115,7 @@ ALPHA_SCHEDULES: dict[str, type[AlphaSchedule]] = {
 
 
 def alpha_schedule_named(kind: str, alpha: float) -> AlphaSchedule:
-    """The schedule called ``kind`` around the task's or option's ``alpha``: constant ``alpha``;
+    """The schedule called ``kind`` around the controller's or option's ``alpha``: constant ``alpha``;
     inverse-visits 1/k (eq. 9, ``alpha`` unused); decreasing from max(alpha, 0.2) down to alpha."""
     if kind == "constant":
         return Constant(alpha)

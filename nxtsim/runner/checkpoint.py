@@ -2,7 +2,7 @@
 
 Written every ``checkpoint_every`` steps, and at the end of the run (complete, Ctrl-C, SIGTERM or a
 lost link), atomically (:func:`~nxtsim.runner.outfiles.write_atomic`: a temporary file of a
-unique name renamed over the old one), and when a task method fails (status ``task-error``). A
+unique name renamed over the old one), and when a controller method fails (status ``task-error``). A
 resume reads it back through :func:`nxtsim.runner.resume.checked_checkpoint`; ``--exploit DIR``
 through :func:`load_exploit_learner`, before the new run writes anything.
 """

@@ -1,6 +1,6 @@
 """Why a run did not learn the expected policy, in a line or two read from the run itself.
 
-For each state whose learned action is not one the task expects, it reads the run's log: when the
+For each state whose learned action is not one the controller expects, it reads the run's log: when the
 state first took the action it learned and what that step paid, and how many times the learner updated each
 expected action there (the exploration counts of summary.json). The usual story on the course
 robot is lock-in (README, "The paper's results, reproduced"): Q starts at 0, a tie goes to the

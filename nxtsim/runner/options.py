@@ -2,9 +2,9 @@
 the Gymnasium environment share.
 
 :class:`RunOptions` is what ``run.json`` holds (so that ``--resume`` can repeat a run).
-:meth:`RunOptions.validate` checks every option against the task it runs and raises
+:meth:`RunOptions.validate` checks every option against the controller it runs and raises
 :class:`~nxtsim.errors.OptionError` naming the parameter (``epsilon``, ``steps``); the command line
-shows its flag instead. :func:`make_learner` turns the options and the task's class constants into
+shows its flag instead. :func:`make_learner` turns the options and the controller's class constants into
 the :class:`~nxtsim.learning.qlearning.Learner` of paper Fig. 1 (options override constants).
 """
 
@@ -65,7 +65,7 @@ class RunOptions:
         return d
 
     def n_steps(self, controller_cls: type) -> int:
-        """The steps this run makes: ``steps``, or the task's ``N_STEPS``."""
+        """The steps this run makes: ``steps``, or the controller's ``N_STEPS``."""
         return self.steps if self.steps is not None else controller_cls.N_STEPS
 
     def validate(self, controller_cls: type | None = None) -> RunOptions:
@@ -121,7 +121,7 @@ class RunOptions:
 
 @dataclass(frozen=True)
 class LearningParameters:
-    """The learner's parameters once the options have overridden the task's constants."""
+    """The learner's parameters once the options have overridden the controller's constants."""
 
     alpha: float
     gamma: float
@@ -178,7 +178,7 @@ def check_learning_parameters(
 
 
 def make_learner(cls: type, opts: RunOptions, rng):
-    """The Learner for a task class and the run's options (options override class constants)."""
+    """The Learner for a controller class and the run's options (options override class constants)."""
     from nxtsim.learning.qlearning import Exploration, Learner, alpha_schedule_named
 
     opts.validate(cls)

@@ -38,12 +38,12 @@ class RecordingBrick:
         self._sealed = True
 
     def __setattr__(self, name, value):
-        """The brick's methods and the readings it keeps cannot be replaced by a task (``brick.wait
-        = None`` would break the run's own wait); a task keeps its values on ``self``."""
+        """The brick's methods and the readings it keeps cannot be replaced by a controller (``brick.wait
+        = None`` would break the run's own wait); a controller keeps its values on ``self``."""
         sealed = self.__dict__.get("_sealed", False)
         if sealed and (name in _KEPT or callable(getattr(self, name, None))):
             raise AttributeError(
-                f"brick.{name} belongs to the brick and cannot be replaced: a task calls the "
+                f"brick.{name} belongs to the brick and cannot be replaced: a controller calls the "
                 "brick's methods and keeps its own values on self"
             )
         object.__setattr__(self, name, value)

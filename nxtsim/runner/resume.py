@@ -5,7 +5,7 @@ steps 1, 2, 3... with no gap, and a torn last row (the disk filled up in the mid
 out, to be cut off when the run writes again. :func:`check_extent` compares the log with the
 steps the run asks for (a finished run is :class:`RunAlreadyComplete`; a log longer than the run is
 refused, never cut). :func:`checked_checkpoint` reads a real brick's ``checkpoint.json`` against
-the task and the log, and :func:`learn_from_logged_steps` brings the learner up to the last
+the controller and the log, and :func:`learn_from_logged_steps` brings the learner up to the last
 logged step: a real robot's steps cannot be replayed, so every logged row is kept and learned
 from.
 """
@@ -190,7 +190,7 @@ def _learner_from(d, path: Path, controller_cls, opts):
     if (learner.n_states, learner.n_actions) != want:
         raise RunError(
             f"{path}: the checkpoint's learner is {learner.n_states} x {learner.n_actions}, but "
-            f"{controller_cls.NAME} has {want[0]} states x {want[1]} actions: it is another task's"
+            f"{controller_cls.NAME} has {want[0]} states x {want[1]} actions: it is another controller's"
         )
     if not opts.exploit:
         for name, saved, run in (
@@ -204,8 +204,8 @@ def _learner_from(d, path: Path, controller_cls, opts):
 
 
 def checked_checkpoint(out: Path, controller_cls, opts, n_logged: int):
-    """(step, learner) of a real brick's checkpoint, checked against the task and the log;
-    (0, None) when there is none yet. The learner is None for a reflex task."""
+    """(step, learner) of a real brick's checkpoint, checked against the controller and the log;
+    (0, None) when there is none yet. The learner is None for a reflex controller."""
     path = out / "checkpoint.json"
     text = read_run_folder_text(out, "checkpoint.json", "checkpoint", RunError)
     if text is None:

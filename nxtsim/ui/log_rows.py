@@ -4,7 +4,7 @@ A run folder may come from anyone, and may be damaged (a disk that filled up, an
 row the replay cannot show as the run made it is refused with one line naming the file, the line,
 the column and what is allowed, rather than replayed silently or ended in a traceback: steps must
 be 1, 2, 3... in order, every row has the header's columns, numbers are finite, labels are
-``s<k>``/``a<k>`` inside the task's sizes and the policy names one action per state.
+``s<k>``/``a<k>`` inside the controller's sizes and the policy names one action per state.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ _SHOWN_CELL = 30  # characters of a bad cell shown in a message
 
 @dataclass(frozen=True)
 class LogSizes:
-    """The task's numbers of states and actions (0: not known, any k >= 1 is accepted)."""
+    """The controller's numbers of states and actions (0: not known, any k >= 1 is accepted)."""
 
     n_states: int = 0
     n_actions: int = 0

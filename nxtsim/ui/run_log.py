@@ -1,6 +1,6 @@
 """A run folder's log as the replay reads it: :class:`RunLog` holds the steps.csv rows with their
-numbers parsed, the run's arena, robot and task (as data), and the Q-matrix after every step,
-rebuilt from the logged (s, a, R, s') when the task is a shipped one. No pygame here."""
+numbers parsed, the run's arena, robot and controller (as data), and the Q-matrix after every step,
+rebuilt from the logged (s, a, R, s') when the controller is a shipped one. No pygame here."""
 
 from __future__ import annotations
 
@@ -96,7 +96,7 @@ def _run_meta(run_dir: Path) -> dict[str, Any]:
 
 
 def _sizes(cls: Any) -> LogSizes:
-    """The task's numbers of states and actions, where the task says them (0: not known)."""
+    """The controller's numbers of states and actions, where the run says them (0: not known)."""
 
     def count(number: str, names: str) -> int:
         n = getattr(cls, number, 0) or len(getattr(cls, names, ()) or ())
