@@ -3,10 +3,11 @@ and any controller's task as ``nxtsim/Task-v0`` (``task=`` a controller: a built
 path or a folder).
 
 Each environment is a controller of the registry (:mod:`nxtsim.controller.registry`) on a fresh
-:class:`~nxtsim.sim.simulation.Simulation`: an action runs the controller's ``execute_action`` for ``STEP_TIME`` ms of simulated time; the
-observation is ``observe_state`` and the reward ``obtain_reward`` (paper 4.3.1, Table 2). Gymnasium
-numbers from 0, the paper from 1: observation ``k`` is state ``s{k+1}``, action ``k`` is ``a{k+1}``.
-Episodes are truncated after the controller's ``N_STEPS``. Needs the optional extra ``nxtsim[gym]``::
+:class:`~nxtsim.sim.simulation.Simulation`: an action runs the controller's ``execute_action``
+for ``STEP_TIME`` ms of simulated time; the observation is ``observe_state`` and the reward
+``obtain_reward`` (paper 4.3.1, Table 2). Gymnasium numbers from 0, the paper from 1: observation
+``k`` is state ``s{k+1}``, action ``k`` is ``a{k+1}``. Episodes are truncated after the
+controller's ``N_STEPS``. Needs the optional extra ``nxtsim[gym]``::
 
     import gymnasium as gym
     import nxtsim.gym  # registers the environments
