@@ -1,4 +1,5 @@
-"""A teacher's own task file, in any folder, works everywhere a task is named (issue 9)."""
+"""A teacher's own controller file, in any folder, works everywhere a controller is named
+(issue 9)."""
 
 from __future__ import annotations
 
@@ -102,7 +103,7 @@ def test_wander4_is_a_gymnasium_env(wander4):
     assert truncated and total == 50
 
 
-def test_loading_a_task_changes_no_class_and_keeps_sys_path(wander4):
+def test_loading_a_controller_changes_no_class_and_keeps_sys_path(wander4):
     import sys
 
     before = list(sys.path)
@@ -115,8 +116,8 @@ def test_loading_a_task_changes_no_class_and_keeps_sys_path(wander4):
     assert load_controller(derived) is derived and dict(vars(derived)) == snapshot
 
 
-def test_a_task_folder_imports_its_neighbours(tmp_path):
-    pkg = tmp_path / "mytask"
+def test_a_controller_folder_imports_its_neighbours(tmp_path):
+    pkg = tmp_path / "mycontroller"
     pkg.mkdir()
     (pkg / "helpers.py").write_text("N = 3\n")
     (pkg / "__init__.py").write_text(
@@ -130,6 +131,6 @@ def test_a_task_folder_imports_its_neighbours(tmp_path):
     """)
     )
     cls = load_controller(pkg)
-    assert (cls.NAME, cls.N_STATES) == ("mytask", 3)
+    assert (cls.NAME, cls.N_STATES) == ("mycontroller", 3)
     with pytest.raises(ControllerError, match="unknown controller 'nowhere.py'"):
         load_controller("nowhere.py")

@@ -1,9 +1,10 @@
-"""What a fuzzer found in students' task files: every bad task file is a clean nxtsim error.
+"""What a fuzzer found in students' controller files: every bad controller file is a clean nxtsim
+error.
 
-Each family is parametrised so that none of its cases can come back: the class constants (refused
-when the task is loaded, naming the constant and what is allowed), the sizes that would hang or
-exhaust memory, the values the three methods return, the exceptions (and BaseExceptions) task
-code raises, and Ctrl-C while a task's method never returns (a real ``nxtsim run`` process).
+Each family is parametrised so that none of its cases can come back: the class constants
+(refused when the controller is loaded, naming the constant and what is allowed), the sizes that
+would hang or exhaust memory, the values the three methods return, the exceptions (and BaseExceptions) controller
+code raises, and Ctrl-C while a controller's method never returns (a real ``nxtsim run`` process).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from nxtsim import OUT_BC, QLearningController
 
 """
 
-#: the three methods of a task that works (each may be replaced by a case)
+#: the three methods of a controller that works (each may be replaced by a case)
 METHODS = {
     "observe_state": "return 1 + int(brick.sensor(2) > 0)",
     "execute_action": "brick.on_fwd(OUT_BC, 50)",
@@ -42,9 +43,9 @@ METHODS = {
 }
 
 
-def task_source(constants: str = "", **methods: str) -> str:
-    """A task file: a 2-state, 3-action task with ``constants`` added and ``methods`` replaced
-    (a method's body, or a whole ``def`` when it starts with ``def``)."""
+def controller_source(constants: str = "", **methods: str) -> str:
+    """A controller file: a 2-state, 3-action controller with ``constants`` added and ``methods``
+    replaced (a method's body, or a whole ``def`` when it starts with ``def``)."""
     body = {**METHODS, **methods}
     lines = [HEADER, "class Fuzzed(QLearningController):", "    N_STATES = 2", "    N_ACTIONS = 3"]
     lines += ["    " + line for line in textwrap.dedent(constants).strip("\n").splitlines()]
@@ -63,9 +64,9 @@ def task_source(constants: str = "", **methods: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_task(tmp_path: Path, constants: str = "", **methods: str) -> Path:
+def write_controller(tmp_path: Path, constants: str = "", **methods: str) -> Path:
     path = tmp_path / "fuzzed.py"
-    path.write_text(task_source(constants, **methods), encoding="utf-8")
+    path.write_text(controller_source(constants, **methods), encoding="utf-8")
     return path
 
 
@@ -135,9 +136,9 @@ HUGE = {
 
 
 @pytest.mark.parametrize("case", sorted(BAD_CONSTANTS) + [f"huge {k}" for k in sorted(HUGE)])
-def test_a_bad_constant_is_refused_when_the_task_is_loaded(tmp_path, capsys, case):
+def test_a_bad_constant_is_refused_when_the_controller_is_loaded(tmp_path, capsys, case):
     constants, fragments = HUGE[case[5:]] if case.startswith("huge ") else BAD_CONSTANTS[case]
-    path = write_task(tmp_path, constants)
+    path = write_controller(tmp_path, constants)
     start = time.perf_counter()
     with pytest.raises(ControllerError) as info:
         load_controller(path)
@@ -160,7 +161,7 @@ GOOD_CONSTANTS = {
 
 @pytest.mark.parametrize("case", sorted(GOOD_CONSTANTS))
 def test_the_allowed_forms_of_the_constants_load(tmp_path, case):
-    path = write_task(tmp_path, GOOD_CONSTANTS[case])
+    path = write_controller(tmp_path, GOOD_CONSTANTS[case])
     assert load_controller(path).__name__ == "Fuzzed"
 
 
@@ -195,7 +196,7 @@ BAD_RETURNS = {
 @pytest.mark.parametrize("case", sorted(BAD_RETURNS))
 def test_a_bad_return_value_is_a_clean_error(tmp_path, capsys, case):
     methods, method, fragments = BAD_RETURNS[case]
-    path = write_task(tmp_path, **methods)
+    path = write_controller(tmp_path, **methods)
     status, err = run_cli(capsys, path, tmp_path / "run")
     assert status == 2
     assert_one_clean_line(err, str(path), f"Fuzzed.{method}()", *fragments)
@@ -211,13 +212,13 @@ GOOD_RETURNS = {
 
 @pytest.mark.parametrize("case", sorted(GOOD_RETURNS))
 def test_numbers_of_numpy_kinds_are_accepted(tmp_path, capsys, case):
-    path = write_task(tmp_path, **GOOD_RETURNS[case])
+    path = write_controller(tmp_path, **GOOD_RETURNS[case])
     status, err = run_cli(capsys, path, tmp_path / "run")
     assert status == 0, err
     assert json.loads((tmp_path / "run" / "summary.json").read_text())["status"] == "complete"
 
 
-# ---------------------------------------------------------- what task code raises, at step 3
+# ---------------------------------------------------------- what controller code raises, at step 3
 
 RAISE_AT_STEP_3 = "self.n = getattr(self, 'n', 0) + 1\nif self.n >= 3:\n    {raise_}\n"
 
@@ -243,10 +244,10 @@ RETURN_LINE = {"observe_state": "return 1", "execute_action": "pass", "obtain_re
 
 @pytest.mark.parametrize("method", sorted(RETURN_LINE))
 @pytest.mark.parametrize("case", sorted(RAISED))
-def test_what_a_task_raises_stops_the_run_with_its_checkpoint(tmp_path, capsys, case, method):
+def test_what_a_controller_raises_stops_the_run_with_its_checkpoint(tmp_path, capsys, case, method):
     raise_, shown = RAISED[case]
     body = RAISE_AT_STEP_3.format(raise_=raise_) + RETURN_LINE[method]
-    path = write_task(tmp_path, **{method: body})
+    path = write_controller(tmp_path, **{method: body})
     out = tmp_path / "run"
     status, err = run_cli(capsys, path, out, steps=10)
     assert status == 2
@@ -270,7 +271,7 @@ def test_setup_finish_and_init_errors_are_reported_and_the_run_is_not_complete(
     tmp_path, capsys, case
 ):
     method = case.split()[0]
-    path = write_task(tmp_path, **{method: LIFECYCLE[case]})
+    path = write_controller(tmp_path, **{method: LIFECYCLE[case]})
     out = tmp_path / "run"
     status, err = run_cli(capsys, path, out, steps=4)
     assert status == 2
@@ -279,13 +280,15 @@ def test_setup_finish_and_init_errors_are_reported_and_the_run_is_not_complete(
     assert not summary.exists() or json.loads(summary.read_text())["status"] != "complete"
     if method == "finish":  # all steps ran; a resume after the fix finishes the run
         assert "--resume" in err
-        path.write_text(task_source(), encoding="utf-8")  # a new process imports the fixed file
+        path.write_text(
+            controller_source(), encoding="utf-8"
+        )  # a new process imports the fixed file
         done = cli("run", "--resume", str(out), "--no-plots", timeout=120)
         assert done.returncode == 0, done.stderr
         assert json.loads(summary.read_text())["status"] == "complete"
 
 
-def test_a_task_file_that_exits_while_loading_is_a_clean_error(tmp_path, capsys):
+def test_a_controller_file_that_exits_while_loading_is_a_clean_error(tmp_path, capsys):
     path = tmp_path / "fuzzed.py"
     path.write_text("import sys\nsys.exit(0)\n")
     status, err = run_cli(capsys, path, tmp_path / "run")
@@ -295,7 +298,7 @@ def test_a_task_file_that_exits_while_loading_is_a_clean_error(tmp_path, capsys)
 
 # ------------------------------------------------------------------------- Ctrl-C, SIGTERM
 
-#: a method's body that blocks from step 3 on, after writing a marker file beside the task
+#: a method's body that blocks from step 3 on, after writing a marker file beside the controller
 BLOCK = "if getattr(self, 'n', 0) >= 2:\n    Path(__file__).with_suffix('.blocked').touch()\n    {block}\nself.n = getattr(self, 'n', 0) + 1\n"
 
 BLOCKS = {
@@ -338,8 +341,8 @@ def _stopped_within(proc: subprocess.Popen, seconds: float) -> str:
     return err
 
 
-def test_ctrl_c_stops_a_running_task_and_resume_continues(tmp_path):
-    path = write_task(tmp_path)
+def test_ctrl_c_stops_a_running_controller_and_resume_continues(tmp_path):
+    path = write_controller(tmp_path)
     out = tmp_path / "run"
     proc = _start(path, out, steps=50000)
     steps = out / "steps.csv"
@@ -363,9 +366,9 @@ def test_ctrl_c_stops_a_running_task_and_resume_continues(tmp_path):
         ("observe_state", "sleep", "SIGTERM"),
     ],
 )
-def test_one_signal_stops_a_task_that_never_returns(tmp_path, method, block, signame):
+def test_one_signal_stops_a_controller_that_never_returns(tmp_path, method, block, signame):
     body = BLOCK.format(block=BLOCKS[block]) + RETURN_LINE[method]
-    path = write_task(tmp_path, **{method: body})
+    path = write_controller(tmp_path, **{method: body})
     out = tmp_path / "run"
     proc = _start(path, out)
     _wait_for(proc, path.with_suffix(".blocked").exists)
@@ -382,7 +385,7 @@ def test_one_signal_stops_a_task_that_never_returns(tmp_path, method, block, sig
 
 @pytest.mark.slow
 def test_a_second_ctrl_c_ends_the_process_at_once(tmp_path):
-    """A task that swallows the first Ctrl-C's KeyboardInterrupt still ends on the second."""
+    """A controller that swallows the first Ctrl-C's KeyboardInterrupt still ends on the second."""
     swallow = (
         "if getattr(self, 'n', 0) >= 2:\n"
         "    Path(__file__).with_suffix('.blocked').touch()\n"
@@ -393,14 +396,14 @@ def test_a_second_ctrl_c_ends_the_process_at_once(tmp_path):
         "            Path(__file__).with_suffix('.swallowed').touch()\n"
         "self.n = getattr(self, 'n', 0) + 1\n"
     )
-    path = write_task(tmp_path, execute_action=swallow)
+    path = write_controller(tmp_path, execute_action=swallow)
     proc = _start(path, tmp_path / "run")
     _wait_for(proc, path.with_suffix(".blocked").exists)
     time.sleep(0.2)
     os.kill(proc.pid, signal.SIGINT)
     _wait_for(proc, path.with_suffix(".swallowed").exists, timeout=5)
     time.sleep(0.2)
-    assert proc.poll() is None  # the task swallowed it
+    assert proc.poll() is None  # the controller swallowed it
     os.kill(proc.pid, signal.SIGINT)
     err = _stopped_within(proc, 3)
     assert proc.returncode == 130, err

@@ -83,7 +83,7 @@ def test_resume_says_which_controller_file_it_executes(student_run, tmp_path):
     assert "executing" not in proc.stderr and proc.returncode == 2
 
 
-def test_solve_labels_the_states_and_actions_of_a_user_task(student_run, tmp_path):
+def test_solve_labels_the_states_and_actions_of_a_user_controller(student_run, tmp_path):
     _, out = student_run
     model = tmp_path / "m.npz"
     proc = cli("model", str(out / "steps.csv"), "--n-states", "4", "--n-actions", "4",

@@ -16,7 +16,7 @@ from nxtsim.learning.streams import word_uniform
 
 
 class ModelWorld:
-    """A task whose world is a FrequentistModel: s' drawn from T(s, a, .) with the model stream
+    """A controller whose world is a FrequentistModel: s' drawn from T(s, a, .) with the model stream
     (one stream word per step, word 0 for the start state), the reward its mean R(s, a, s')."""
 
     STEP_TIME = 250  # ms
@@ -68,13 +68,13 @@ def test_vectorised_learner_equals_the_step_function_row_by_row(kw):
     model = random_model(4, 3, seed=5)
     seed, i, steps = 7, 2, 60
     sel, trans = learner_streams(seed, i)
-    task, brick = ModelWorld(model, trans), BrickClock()
+    controller, brick = ModelWorld(model, trans), BrickClock()
     ln = Learner(model.n_states, model.n_actions, rng=sel, **kw)
-    s = first_state(task, brick)
+    s = first_state(controller, brick)
     choice = ln.select_action(s) if ln.algorithm == "sarsa" else None
     total = 0.0
     for k in range(1, steps + 1):
-        rec = learning_step(task, ln, brick, s, k, choice=choice)
+        rec = learning_step(controller, ln, brick, s, k, choice=choice)
         total += rec.r
         res = run_vectorised(model, k, ids=[i], seed=seed, **kw)
         assert np.array_equal(res.q_raw[0], ln.q_raw), f"step {k}: Q differs"
@@ -93,30 +93,30 @@ def test_program_time_is_waited_after_observing():
     ticks = {}
     for cls in (base, slow):
         sim = Simulation(arena="A", seed=0)
-        task = cls()
+        controller = cls()
         ln = Learner(cls.N_STATES, cls.N_ACTIONS, rng=np.random.default_rng(0))
-        s = first_state(task, sim.brick)
+        s = first_state(controller, sim.brick)
         for k in range(1, 6):
-            s = learning_step(task, ln, sim.brick, s, k).sp
+            s = learning_step(controller, ln, sim.brick, s, k).sp
         ticks[cls.NAME] = sim.brick.current_tick()
     assert ticks["wander-1"] == 5 * (250 + base.PROGRAM_TIME_MS)
     assert ticks["slow"] == 5 * (250 + base.PROGRAM_TIME_MS + 40)
 
 
-def test_a_task_method_that_raises_is_named():
+def test_a_controller_method_that_raises_is_named():
     class Broken(ModelWorld):
         def obtain_reward(self, brick, s, a, sp):
             return 1 / 0
 
     model = random_model(3, 2, seed=1)
     sel, trans = learner_streams(0, 0)
-    task = Broken(model, trans)
+    controller = Broken(model, trans)
     ln = Learner(3, 2, rng=sel)
-    s = first_state(task, BrickClock())
+    s = first_state(controller, BrickClock())
     with pytest.raises(
         ControllerError, match=r"Broken\.obtain_reward\(\) raised ZeroDivisionError"
     ):
-        learning_step(task, ln, BrickClock(), s, 1)
+        learning_step(controller, ln, BrickClock(), s, 1)
 
 
 def test_a_real_brick_log_uses_the_configured_wiring():

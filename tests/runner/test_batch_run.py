@@ -32,7 +32,7 @@ def test_a_batch_refuses_runs_that_cannot_share_a_learner():
     with pytest.raises(RunError, match="parameters"):
         run_batch([RunOptions(controller="wander-1", steps=5, seed=0),
                    RunOptions(controller="wander-1", steps=5, seed=1, alpha=0.5)])  # fmt: skip
-    with pytest.raises(RunError, match="one task"):
+    with pytest.raises(RunError, match="one controller"):
         run_batch([RunOptions(controller="wander-1", steps=5),
                    RunOptions(controller="wander-2", steps=5)])  # fmt: skip
 

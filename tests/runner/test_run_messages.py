@@ -58,7 +58,7 @@ def test_a_battery_below_the_motors_stall_voltage_is_warned_and_the_robot_stands
     proc = cli("run", "--robot", str(robot), "--battery", "5", "--steps", "100", "--out", str(out),
                "--no-plots", timeout=120)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    assert "warning: from step 1 the battery read below 5.70 V, where the task's wheel powers no " \
+    assert "warning: from step 1 the battery read below 5.70 V, where the controller's wheel powers no " \
            "longer turn the motors" in proc.stderr  # fmt: skip
     summary = json.loads((out / "summary.json").read_text())
     assert summary["motor_stall_battery_v"] == 5.7 and summary["motor_stall_at_step"] == 1
