@@ -54,16 +54,16 @@ def evaluate_policy(args: tuple[str, int, dict, Sequence[int]]) -> float:
     """Reward per step of the greedy ``policy`` (1-based actions) over EVAL_STEPS in ``arena``."""
     arena, seed, robot, policy = args
     from nxtsim.controller.registry import load_controller
-    from nxtsim.learning.step import act_and_observe, call_task, first_state, new_task
+    from nxtsim.learning.step import act_and_observe, call_controller, first_state, new_controller
     from nxtsim.sim.simulation import Simulation
 
     cls = load_controller(TASK)
     sim = Simulation(arena=arena, seed=seed, robot=dict(robot))
-    task = new_task(cls)
-    call_task(task, "setup", sim.brick)
-    s, total = first_state(task, sim.brick), 0.0
+    controller = new_controller(cls)
+    call_controller(controller, "setup", sim.brick)
+    s, total = first_state(controller, sim.brick), 0.0
     for _ in range(EVAL_STEPS):
-        s, r = act_and_observe(task, sim.brick, s, int(policy[s - 1]))
+        s, r = act_and_observe(controller, sim.brick, s, int(policy[s - 1]))
         total += r
     return total / EVAL_STEPS
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import sys
+import warnings
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -271,3 +272,25 @@ def reflex_step(controller, brick, step: int) -> None:
     wait = program_time_ms(controller, brick, read_ms)
     if wait:
         brick.wait(wait)
+
+
+#: the names of nxtsim 0.1 (a controller was a "task"), deprecated for one release (this layer
+#: sits below nxtsim.controller, so it says so itself rather than through controller.deprecation)
+_RENAMED = {
+    "call_task": "call_controller",
+    "new_task": "new_controller",
+    "task_error": "controller_error",
+}
+
+
+def __getattr__(name: str) -> Any:
+    new = _RENAMED.get(name)
+    if new is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    warnings.warn(
+        f"{__name__}.{name} is deprecated: use {__name__}.{new} (the old name goes after one "
+        "release)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return globals()[new]

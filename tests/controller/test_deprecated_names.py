@@ -13,6 +13,7 @@ import nxtsim.controller.recorded as recorded
 import nxtsim.controller.registry as registry
 import nxtsim.controller.template as template
 import nxtsim.controller.wander as wander
+import nxtsim.learning.step as step
 import nxtsim.runner.run as run
 
 OLD_MODULES = {
@@ -34,6 +35,9 @@ OLD_NAMES = [
     (recorded, "recorded_task_fields", "recorded_controller_fields"),
     (checks, "check_task_class", "check_controller_class"),
     (run, "run_task", "run_controller"),
+    (step, "call_task", "call_controller"),
+    (step, "new_task", "new_controller"),
+    (step, "task_error", "controller_error"),
 ]
 
 
