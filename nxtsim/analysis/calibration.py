@@ -6,7 +6,7 @@ Two fits, in order (docs/physics.md, "What one real log settles"):
    model give the speed per volt of each wheel, the time constants and, with two power levels,
    the deadband;
 2. the contacts (:mod:`nxtsim.analysis.contact_fit`): the logged transitions P(s'|s,a) from the
-   contact states, matched by simulating the log's task with those motors, give the touch
+   contact states, matched by simulating the log's controller with those motors, give the touch
    sensors' click force, the wall and wheel friction and the buttons' spacing.
 
 Then the fitted robot is simulated once more (``check_steps`` steps) for the contact table beside
@@ -115,14 +115,14 @@ def _contact_logs(logs: list[RunLog]) -> tuple[list[RunLog], str]:
     """The logs the contact fit can simulate: a shipped controller's, the first log's."""
     from nxtsim.controller.template import QLearningController
 
-    task = logs[0].task
-    if not (isinstance(task, type) and issubclass(task, QLearningController)):
+    controller = logs[0].controller
+    if not (isinstance(controller, type) and issubclass(controller, QLearningController)):
         return [], (
-            f"the controller {task.NAME!r} of {logs[0].name} is not a shipped Q-learning "
+            f"the controller {controller.NAME!r} of {logs[0].name} is not a shipped Q-learning "
             "controller: the contact fit simulates the controller's own code (record a run of "
             "random_walk)"
         )
-    return [log for log in logs if log.task is task], ""
+    return [log for log in logs if log.controller is controller], ""
 
 
 def _merge(counts_list: Iterable[dict]) -> dict[tuple[int, int], dict[int, int]]:
@@ -136,16 +136,17 @@ def _merge(counts_list: Iterable[dict]) -> dict[tuple[int, int], dict[int, int]]
 
 
 def _simulation(logs: list[RunLog], arena: str, robot: dict, opts: CalibrationOptions) -> dict:
-    """The unit every contact simulation shares: the logs' task, arena, step length, motors."""
-    task = logs[0].task
+    """The unit every contact simulation shares: the logs' controller, arena, step length,
+    motors."""
+    controller = logs[0].controller
     period = sorted(log.period_ms for log in logs)[len(logs) // 2]
     return {
-        "task": task.NAME,
+        "task": controller.NAME,
         "arena": arena,
         "steps": opts.sim_steps,
         "seed": opts.seed,
         "robot": dict(robot),
-        "program_ms": max(0, int(round(period - task.STEP_TIME))),
+        "program_ms": max(0, int(round(period - controller.STEP_TIME))),
         "index": 0,
     }
 
@@ -169,7 +170,7 @@ def calibrate_runs(
     }
     notes = _motor_notes(motors, default, link_ms)
     arena = opts.arena or str(logs[0].summary.get("arena") or "A")
-    cal = Calibration(logs, motors, None, fields, notes, task=logs[0].task.NAME, arena=arena)
+    cal = Calibration(logs, motors, None, fields, notes, task=logs[0].controller.NAME, arena=arena)
     usable, why = _contact_logs(logs)
     cal.log_counts = _merge(contact_counts(log)[1] for log in usable)
     contact_steps = sum(sum(c.values()) for c in cal.log_counts.values())

@@ -23,7 +23,7 @@ __all__ = ["collect_model"]
 
 def _task_of(summary: dict) -> str | None:
     """The task the model belongs to: the run's own if it declares an expected policy (a built-in
-    name or a task file's path, as ``summary.json`` names it), else the one paper task of its size
+    name or a controller file's path, as ``summary.json`` names it), else the one paper task of its size
     (random_walk collects for wander-1)."""
     own = find_controller(summary.get("controller"))
     if own is not None and own.expected is not None:

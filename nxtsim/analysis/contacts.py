@@ -1,7 +1,7 @@
 """The contact study (``nxtsim analyze contacts``): what each action does from each contact state.
 
-A task runs in the simulator with actions drawn uniformly over its actions (as the paper's data
-collection, 4.3.2), each step lasting the task's ``STEP_TIME`` plus its program time
+A controller runs in the simulator with actions drawn uniformly over its actions (as the paper's
+data collection, 4.3.2), each step lasting the controller's ``STEP_TIME`` plus its program time
 (``PROGRAM_TIME_MS`` and the step's sonar reads, :func:`nxtsim.learning.step.program_time_ms`). For
 every step that starts with a bumper pressed it records the state reached, whether the bar came
 free (no bumper pressed at the next observation), where on the bar the contact was, the angle of
@@ -165,7 +165,7 @@ def contact_study(
 ) -> ContactStudy:
     """Run ``task`` for ``steps`` uniformly random actions and keep every step begun in contact.
 
-    The task's own ``observe_state`` and ``execute_action`` run on a simulated brick; a state is a
+    The controller's own ``observe_state`` and ``execute_action`` run on a simulated brick; a state is a
     contact state when a bumper was pressed at most of its observations. ``program_ms``, when
     given, replaces each step's program time (calibration gives each step the length the log's
     steps had).

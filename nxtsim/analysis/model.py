@@ -220,7 +220,9 @@ class FrequentistModel:
             info = controller_info(task)
             n_states = n_states or info.n_states
             n_actions = n_actions or info.n_actions
-            task = str(task) if Path(str(task)).exists() else info.name  # a task file: its path
+            task = (
+                str(task) if Path(str(task)).exists() else info.name
+            )  # a controller file: its path
         rows_s, rows_a, rows_sp, rows_r = [], [], [], []
         steps = read_steps(path, _REQUIRED_COLUMNS, error=ModelError, purpose="a model")
         for line, row in steps:
@@ -247,7 +249,7 @@ class FrequentistModel:
                 prov["arena"] = info.get("arena")
                 prov["seed"] = info.get("seed")
                 prov["task"] = prov["task"] or info.get("task")
-                prov["state_names"] = info.get("state_names")  # labels for a user's task
+                prov["state_names"] = info.get("state_names")  # labels for a user's controller
                 prov["action_names"] = info.get("action_names")
             except (ModelError, ValueError, AttributeError):
                 pass  # the provenance only: the model is the same without it

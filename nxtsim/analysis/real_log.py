@@ -1,7 +1,7 @@
 """A run folder read for calibration: what a real brick's log holds, and nothing it does not.
 
 A real brick's ``steps.csv`` has the columns of a simulated one with the pose empty. Over a link
-(``nxtsim run --brick serial:DEV``) the encoder columns hold the counts the task last *read*: the
+(``nxtsim run --brick serial:DEV``) the encoder columns hold the counts the controller last *read*: the
 wander tasks read them only when no bumper is pressed at the step's end, so a contact row repeats
 the count of an earlier step. The battery is read every ``BATTERY_EVERY_REAL`` steps. This module
 turns a folder into arrays the fits use (:class:`RunLog`) and says clearly what is missing:
@@ -36,7 +36,7 @@ class RunLog:
     """One run folder's steps, as arrays (one entry per row)."""
 
     folder: Path
-    task: Any  # the task class (a shipped controller, or a RecordedController)
+    controller: Any  # the controller class (a shipped one, or a RecordedController)
     summary: dict[str, Any]
     s: np.ndarray  # state at the step's start (1-based)
     a: np.ndarray  # action (1-based)
@@ -77,7 +77,7 @@ class RunLog:
 
     def wheel_powers(self) -> np.ndarray:
         """(n, 2) the powers (%) each row's action asked of the left and right wheel."""
-        powers = self.task.WHEEL_POWERS
+        powers = self.controller.WHEEL_POWERS
         return np.array([powers[int(a)] for a in self.a], dtype=float)
 
 
@@ -108,7 +108,7 @@ def _summary(folder: Path) -> dict[str, Any]:
         text = read_run_folder_text(folder, name, "run options", CalibrationError)
         if text is None:
             raise CalibrationError(
-                f"{shown}: no summary.json: calibrate needs the run's summary (the task and its "
+                f"{shown}: no summary.json: calibrate needs the run's summary (the controller and its "
                 "wheel powers); give the folder nxtsim run wrote"
             )
         print(f"{shown}: an interrupted run (steps.csv but no summary.json): calibrating from "
@@ -131,11 +131,11 @@ def read_run(folder: str | Path, robot: RobotSpec | None = None) -> RunLog:
             "and summary.json into its --out folder)"
         )
     summary = _summary(folder)
-    task = controller_of_run(summary)
-    powers = getattr(task, "WHEEL_POWERS", None)
+    controller = controller_of_run(summary)
+    powers = getattr(controller, "WHEEL_POWERS", None)
     if not powers:
         raise CalibrationError(
-            f"{folder}: task {task.NAME!r} declares no WHEEL_POWERS: nxtsim cannot tell what its "
+            f"{folder}: controller {controller.NAME!r} declares no WHEEL_POWERS: nxtsim cannot tell what its "
             "actions asked of the wheels (record a run of random_walk)"
         )
     robot = robot or RobotSpec()
@@ -147,7 +147,7 @@ def read_run(folder: str | Path, robot: RobotSpec | None = None) -> RunLog:
         if a not in powers:
             raise CalibrationError(
                 f"{path}, line {line}: action a{a} has no wheel powers "
-                f"(the task declares a1..a{max(powers)})"
+                f"(the controller declares a1..a{max(powers)})"
             )
         rows.append((line, row, a))
     if len(rows) < MIN_STEPS:
@@ -155,7 +155,7 @@ def read_run(folder: str | Path, robot: RobotSpec | None = None) -> RunLog:
             f"{path}: {len(rows)} steps; calibration needs at least {MIN_STEPS} (the teacher's "
             "procedure runs random_walk for 2500 steps)"
         )
-    return _arrays(folder, path, task, summary, rows, bumper_cols, robot)
+    return _arrays(folder, path, controller, summary, rows, bumper_cols, robot)
 
 
 def _number(text: str) -> float:
@@ -168,7 +168,7 @@ def _number(text: str) -> float:
 def _arrays(
     folder: Path,
     path: Path,
-    task: Any,
+    controller: Any,
     summary: dict[str, Any],
     rows: list[tuple[int, dict[str, str], int]],
     bumper_cols: list[str],
@@ -187,23 +187,23 @@ def _arrays(
         t[i] = _number(row["time_ms"])
         mv[i] = _number(row["battery_mv"])
         pressed[i] = any(_number(row[c]) == 1 for c in bumper_cols)
-    period = float(np.nanmedian(np.diff(t))) if n > 1 else float(task.STEP_TIME)
+    period = float(np.nanmedian(np.diff(t))) if n > 1 else float(controller.STEP_TIME)
     if not np.isfinite(period) or period <= 0:
         raise CalibrationError(f"{path}: column time_ms does not grow from row to row")
     fresh = ~pressed & np.isfinite(enc).all(axis=1)
-    volts, open_v, readings = _battery(path, t, mv, _powers(task, a), robot)
+    volts, open_v, readings = _battery(path, t, mv, _powers(controller, a), robot)
     window = np.full(n, period)
     if str(summary.get("brick") or "sim") == "sim":  # exact times: each step's own length
         window = np.diff(t, prepend=t[0] - period)
         window = np.where(window > 0, window, period)
     return RunLog(
-        folder, task, summary, s, a, sp, enc, fresh, pressed, volts, open_v, readings, period,
+        folder, controller, summary, s, a, sp, enc, fresh, pressed, volts, open_v, readings, period,
         window,
     )  # fmt: skip
 
 
-def _powers(task: Any, a: np.ndarray) -> np.ndarray:
-    return np.array([task.WHEEL_POWERS[int(x)] for x in a], dtype=float)
+def _powers(controller: Any, a: np.ndarray) -> np.ndarray:
+    return np.array([controller.WHEEL_POWERS[int(x)] for x in a], dtype=float)
 
 
 def _battery(
