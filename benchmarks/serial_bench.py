@@ -33,7 +33,7 @@ BT_LATENCY_MS = 30  # ms per direction: Bluetooth's cost of a change of directio
 
 
 def _serial_run(
-    task: str,
+    controller: str,
     steps: int,
     seed: int,
     *,
@@ -53,7 +53,7 @@ def _serial_run(
     with EmulatorServer(nxt, latency_ms=latency_ms) as server:
         with SerialBrick(server.url, time_scale=time_scale, prefetch=prefetch) as brick:
             opts = RunOptions(
-                controller=task,
+                controller=controller,
                 arena=arena,
                 steps=steps,
                 seed=seed,

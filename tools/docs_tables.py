@@ -19,7 +19,7 @@ contact study of README.md and docs/physics.md (the text of each block: ``tools/
 The data they were made from goes to ``docs/generated.json``, with the same commands' results on
 a small configuration (:data:`REDUCED`). ``tests/project/test_docs_tables.py`` checks that every block
 holds what the stored data renders to (a hand edit of a figure fails) and reruns the small
-configuration: when a change to the simulator, a task, the learner or a command changes its
+configuration: when a change to the simulator, a controller, the learner or a command changes its
 figures, the test fails until this script is run again, so the docs cannot go stale unnoticed.
 """
 

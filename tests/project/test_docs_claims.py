@@ -46,7 +46,7 @@ def test_every_bench_key_the_docs_name_exists():
 
 
 def test_the_readme_says_that_a_controller_file_is_code_that_runs():
-    assert "A controller file (`nxtsim run my_task.py`) is Python code, and it runs" in README
+    assert "A controller file (`nxtsim run my_controller.py`) is Python code, and it runs" in README
 
 
 @pytest.mark.slow
