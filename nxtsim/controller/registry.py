@@ -26,6 +26,7 @@ import importlib
 import importlib.util
 import inspect
 import sys
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -124,7 +125,11 @@ def _import_path(path: Path) -> ModuleType:
     module = importlib.util.module_from_spec(spec)
     sys.modules[mod_name] = module
     try:
-        spec.loader.exec_module(module)
+        with warnings.catch_warnings():
+            # an old file's nxtsim.tasks imports are said even where Python hides a
+            # DeprecationWarning (outside __main__): its author must hear before the names go
+            warnings.filterwarnings("default", r"nxtsim\.", DeprecationWarning)
+            spec.loader.exec_module(module)
     except KeyboardInterrupt:
         del sys.modules[mod_name]
         raise

@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib
 import subprocess
 import sys
+import warnings
+from pathlib import Path
 
 import pytest
 
@@ -111,3 +113,45 @@ def test_a_run_never_imports_the_alias_package(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+OLD_CONTROLLER = """
+from nxtsim.tasks.controller import QLearningController
+from nxtsim.tasks.wander import turn_or_go
+
+
+class OldStyle(QLearningController):
+    N_STATES = 2
+    N_ACTIONS = 2
+
+    def observe_state(self, brick):
+        return 1
+
+    def execute_action(self, brick, a):
+        turn_or_go(brick, a, 50)
+
+    def obtain_reward(self, brick, s, a, sp):
+        return 0.0
+"""
+
+
+def test_an_old_controller_file_loads_and_its_user_is_told(tmp_path, fresh_alias_package):
+    """A teacher's file of nxtsim 0.1 still loads; the warning is shown even where Python hides
+    DeprecationWarnings (outside ``__main__``), naming the file, the line and the new module."""
+    path = tmp_path / "old_style.py"
+    path.write_text(OLD_CONTROLLER, encoding="utf-8")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("ignore")  # Python's default for a library's DeprecationWarning
+        cls = registry.load_controller(path)
+    assert issubclass(cls, template.QLearningController) and cls.NAME == "old_style"
+    said = {(Path(w.filename).name, w.lineno, str(w.message).split(" (")[0]) for w in caught}
+    assert (
+        "old_style.py",
+        2,
+        "nxtsim.tasks.controller is deprecated: use nxtsim.controller.template",
+    ) in said
+    assert (
+        "old_style.py",
+        3,
+        "nxtsim.tasks.wander is deprecated: use nxtsim.controller.wander",
+    ) in said
