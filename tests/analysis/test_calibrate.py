@@ -50,6 +50,7 @@ def test_two_power_levels_fit_the_deadband_too(logs):
     assert fields["motor_gain_right"] == pytest.approx(0.98, abs=0.01)
 
 
+@pytest.mark.slow
 def test_cli_writes_a_robot_file_run_accepts(logs, tmp_path):
     runs = [str(p) for p in logs]
     robot = tmp_path / "robot.toml"

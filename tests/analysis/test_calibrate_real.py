@@ -197,6 +197,7 @@ def test_same_log_and_seed_give_the_same_file(tmp_path):
     assert texts[0] == texts[1]  # also whatever the number of worker processes
 
 
+@pytest.mark.slow
 def test_bad_folders_get_a_clear_error(tmp_path, short_log):
     empty = tmp_path / "empty"
     empty.mkdir()

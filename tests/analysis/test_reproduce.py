@@ -122,6 +122,7 @@ def test_bad_seeds_are_refused():
     assert proc.returncode != 0 and "--first-seed -3" in proc.stderr
 
 
+@pytest.mark.slow
 def test_nxtsim_run_does_not_import_scipy(tmp_path):
     code = ("import sys; from nxtsim.cli import main; "
             f"main(['run', '--steps', '3', '--no-plots', '--out', {str(tmp_path / 'r')!r}]); "

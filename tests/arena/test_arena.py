@@ -135,6 +135,7 @@ def test_error_names_the_line():
         Arena.from_toml(text, source="x.toml")
 
 
+@pytest.mark.slow
 def test_cli_prints_the_error_without_traceback(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text("[enclosure]\nrectangle = [100, 100]\n[start]\nx = 500.0\ny = 5.0\n")

@@ -345,6 +345,7 @@ def test_link_errors_name_the_link_as_the_user_typed_it(spec):
 
 
 # ---------------------------------------------------------------- 12. calibrate
+@pytest.mark.slow
 def test_calibrate_accepts_an_interrupted_run(tmp_path):
     out = tmp_path / "run"
     r = cli("run", "--steps", "300", "--out", str(out), "--no-plots", "--seed", "1",

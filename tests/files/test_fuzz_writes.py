@@ -178,6 +178,7 @@ def test_a_write_that_fails_leaves_the_old_file(tmp_path, made, command):
     assert not temporaries(tmp_path), temporaries(tmp_path)
 
 
+@pytest.mark.slow
 def test_a_collection_that_cannot_write_offers_no_resume(tmp_path, made):
     """RLIMIT_FSIZE (see the module docstring): the random run, in a temporary folder, cannot
     write its log; that folder is removed, so the line must not offer to resume it."""
@@ -191,6 +192,7 @@ def test_a_collection_that_cannot_write_offers_no_resume(tmp_path, made):
     assert old.read_bytes() == made["model"].read_bytes() and not list(scratch.iterdir())
 
 
+@pytest.mark.slow
 def test_a_sweep_that_cannot_write_is_one_line(tmp_path, made):
     """RLIMIT_FSIZE (see the module docstring): no file of the sweep grows past 200 bytes."""
     out = tmp_path / "sweep"

@@ -16,6 +16,7 @@ import nxtsim
 PACKAGE = Path(nxtsim.__file__).parent
 
 
+@pytest.mark.slow
 def test_numba_caches_in_the_user_cache_folder_not_in_the_package(tmp_path):
     code = (
         "import os, nxtsim, numba\n"

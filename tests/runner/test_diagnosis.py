@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from helpers import cli
 
 from nxtsim.runner.diagnosis import why_not_learned
@@ -36,6 +37,7 @@ def test_a_run_that_learned_says_nothing_more(tmp_path):
     assert why_not_learned(summary, steps) == []
 
 
+@pytest.mark.slow
 def test_nxtsim_run_prints_it_under_the_verdict(tmp_path):
     done = cli("run", "--no-plots", "--out", str(tmp_path / "run"))
     assert done.returncode == 0, done.stderr

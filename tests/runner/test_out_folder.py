@@ -82,6 +82,7 @@ def test_options_given_with_resume_are_refused_not_ignored(tmp_path):
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing touched
 
 
+@pytest.mark.slow
 def test_watching_a_finished_run_says_it_is_complete_and_exits_0(tmp_path):
     out = tmp_path / "run"
     assert cli("run", "--steps", "20", "--out", str(out), "--no-plots").returncode == 0

@@ -36,6 +36,7 @@ def test_the_worker_draws_the_same_pictures_as_the_run(tmp_path, monkeypatch):
     assert by_worker == _run(tmp_path, "here", True)
 
 
+@pytest.mark.slow
 def test_a_worker_that_dies_leaves_the_drawing_to_the_run(tmp_path, monkeypatch):
     def dying(self):
         self.proc = subprocess.Popen([sys.executable, "-c", "import sys; sys.exit(3)"],

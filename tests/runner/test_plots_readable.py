@@ -73,6 +73,7 @@ def test_heat_maps_name_the_model_seeds_steps_and_label_the_colour_bar(sweep, fi
                 assert _contrast(cell, mcolors.to_rgb(text.get_color())) >= 4.5
 
 
+@pytest.mark.slow
 def test_the_steps_map_says_it_covers_successful_learners_only(sweep):
     _, rows, _, out = sweep
     fig = heatmap_figure(rows, "learned_mean", STEPS_TITLE, "m")
@@ -82,6 +83,7 @@ def test_the_steps_map_says_it_covers_successful_learners_only(sweep):
     assert (out / "heatmap_steps.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_learning_curves_are_small_multiples(sweep):
     units, rows, curves, _ = sweep
     fig = learning_curves_figure(curves, rows, top=6, subject=sweep_subject(units))

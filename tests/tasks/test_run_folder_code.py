@@ -49,6 +49,7 @@ def test_replay_reads_names_and_policy_without_importing_the_controller(student_
     assert not (src.parent / MARKER).exists()
 
 
+@pytest.mark.slow
 def test_calibrate_reads_the_wheel_powers_from_the_summary(student_run, tmp_path):
     src, out = student_run
     summary = json.loads((out / "summary.json").read_text())

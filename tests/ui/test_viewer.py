@@ -209,6 +209,7 @@ def test_save_and_stop_keeps_the_checkpoint(tmp_path):
     assert (tmp_path / "r" / "checkpoint.json").exists()
 
 
+@pytest.mark.slow
 def test_exploit_button_switches_off_exploration():
     opts = RunOptions(controller="wander-1", arena="A", steps=300, seed=0)
     sim = build_simulation(opts)

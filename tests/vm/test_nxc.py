@@ -189,6 +189,7 @@ def test_sonar_tasks_replay_bit_for_bit(tmp_path, name, n_states, n_actions):
     np.testing.assert_array_equal(log["frequentist_data"], learner.frequentist_counts)
 
 
+@pytest.mark.slow
 @needs_vm
 @pytest.mark.skipif(shutil.which("octave-cli") is None, reason="needs GNU Octave (octave-cli)")
 def test_octave_sources_the_log_the_program_writes(wander1_run):
@@ -232,6 +233,7 @@ def test_exploit_button_stops_learning_and_save_button_ends_the_run(tmp_path):
     np.testing.assert_array_equal(log["Q_FP"], replay(rows).q_raw)
 
 
+@pytest.mark.slow
 @needs_vm
 def test_debug_button_pauses_after_each_step_until_the_next_press(tmp_path):
     brick = run_program("wander1", tmp_path, seed=2, buttons="30:left,40:left,60:enter")
