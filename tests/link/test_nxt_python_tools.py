@@ -254,7 +254,8 @@ def test_run_sleep_idle_moves_the_motor_as_a_brick_does() -> None:
             m.idle()
             ran_s = time.monotonic() - t0
             time.sleep(0.5)  # it coasts to a stop
-            turned = m.get_tacho().rotation_count
+            tacho = m.get_tacho()
+            turned = tacho.rotation_count
         finally:
             brick.close()
     finally:
@@ -262,6 +263,8 @@ def test_run_sleep_idle_moves_the_motor_as_a_brick_does() -> None:
     assert expected > 500  # a brick turns ~600 degrees in 1 s at power 80
     # the client's own run/idle took ran_s (a little over 1 s): the wheel ran that long
     assert abs(turned - expected * ran_s) < 0.12 * expected, (turned, expected, ran_s)
+    # idle's SETOUTPUTSTATE carries no reset flag: firmware 1.29 keeps the tacho count too
+    assert tacho.tacho_count == turned, (tacho.tacho_count, turned)
 
 
 @pytest.mark.parametrize("scale", [1.0, 5.0])
