@@ -104,7 +104,7 @@ def _check_flags(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nxtsim.link.emulator import serve
+    from nxtsim.link.serve import serve
     from nxtsim.vm.program import make_program_runner
 
     _check_flags(args)

@@ -4,7 +4,8 @@ The far side of a serial link cannot be stepped, so the emulated brick runs in r
 ``time_scale`` times real time): before each request, and at least every ``IDLE_TICK_S`` of wall
 time (the server's tick, or :meth:`EmulatedNxt.start_clock` without a server), the simulation is
 advanced to ``(wall time since start) x time_scale``. The simulation is not thread-safe: every
-access goes through :attr:`EmulatedNxt.lock`. The server that carries the telegrams is :class:`nxtsim.link.server.EmulatorServer`; ``nxtsim serve`` is :func:`serve`.
+access goes through :attr:`EmulatedNxt.lock`. The server that carries the telegrams is
+:class:`nxtsim.link.server.EmulatorServer`; ``nxtsim serve`` is :func:`nxtsim.link.serve.serve`.
 
 Emulated devices (protocol facts as in :mod:`nxtsim.link.lcp`):
 
@@ -36,8 +37,6 @@ Emulated devices (protocol facts as in :mod:`nxtsim.link.lcp`):
 
 from __future__ import annotations
 
-import math
-import signal
 import sys
 import threading
 import time
@@ -71,7 +70,6 @@ __all__ = [
     "DEFAULT_SLEEP_LIMIT_MS",
     "MAX_TIME_SCALE",
     "US_STRINGS",
-    "serve",
 ]
 
 DEFAULT_SLEEP_LIMIT_MS = 10 * 60 * 1000  # ms: the brick's default sleep timer (10 min)
@@ -352,74 +350,3 @@ def _status_only(command: lcp.Command, status: int) -> lcp.Reply:
     if cls is lcp.StatusReply:
         return lcp.StatusReply(status, command.OPCODE)
     return cls(status)
-
-
-def serve(
-    arena: str = "A",
-    seed: int = 0,
-    *,
-    pty: bool = True,
-    tcp_port: int = 0,
-    time_scale: float = 1.0,
-    latency_ms: float = 0.0,
-    faults: Sequence[str] = (),
-    place: tuple[float, float, float] | None = None,
-    out: Any = None,
-    runner_factory: Callable[[EmulatedNxt], ProgramRunner] | None = None,
-    robot: dict[str, Any] | str | None = None,
-    events: str | None = None,
-) -> int:
-    """``nxtsim serve``: build the Simulation, print ``device: PATH`` (or ``tcp: HOST:PORT``),
-    flushed at once, and serve until Ctrl-C or a disconnect fault. Returns the exit status.
-
-    ``runner_factory(nxt)`` gives the program runner of the emulated brick ``nxt`` (its
-    simulation, lock and clock), for STARTPROGRAM. ``robot`` (a robot file or a table of
-    RobotSpec fields) is the robot behind the brick, the default one when None; ``events``
-    (``"5.0:clap,12:shout"``) are sounds at brick seconds that a sound sensor hears."""
-    from nxtsim.sim.simulation import Simulation
-
-    out = out or sys.stdout
-    parsed = [parse_fault(f) for f in faults]
-    if place is not None and not all(math.isfinite(v) for v in place):
-        raise RunError(f"place must be three finite numbers (x cm, y cm, heading deg), got {place}")
-    from nxtsim.sim.devices.sound import parse_events
-
-    sim = Simulation(arena=arena, seed=seed, robot=robot or None)
-    for at_s, kind in parse_events(events):  # sounds the robot's sound sensor hears
-        sim.schedule_sound(at_s, kind)
-    if place is not None:
-        sim.place_robot(*place)
-
-    def log(text: str) -> None:
-        print(text, file=out, flush=True)
-
-    nxt = EmulatedNxt(sim, time_scale=time_scale, faults=parsed, log=log)
-    if runner_factory is not None:
-        nxt.program_runner = runner_factory(nxt)
-    server = EmulatorServer(nxt, pty=pty, tcp_port=tcp_port, latency_ms=latency_ms, log=log)
-    if pty:
-        log(f"device: {server.device}")
-    else:
-        host, port = server.tcp_address
-        log(f"tcp: {host}:{port}")
-    log(
-        f"serving arena {arena} seed {seed}"
-        + (f", robot {robot}" if isinstance(robot, str) else ", robot overridden" if robot else "")
-        + f" at {time_scale:g}x real time, "
-        f"{latency_ms:g} ms latency per direction"
-        + (f", faults {', '.join(faults)}" if faults else "")
-        + "; Ctrl-C stops"
-    )
-
-    def _terminate(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt
-
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _terminate)  # `kill PID` stops it like Ctrl-C
-    try:
-        server.serve_forever()
-    except KeyboardInterrupt:
-        server.stop()
-    if server.closed_reason:
-        log(f"link closed: {server.closed_reason}")
-    return 0

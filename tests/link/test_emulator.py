@@ -20,8 +20,9 @@ from nxtsim.cli import main
 from nxtsim.errors import LinkError, RunError
 from nxtsim.link import lcp
 from nxtsim.link.brick_files import FLASH_BYTES
-from nxtsim.link.emulator import EmulatedNxt, EmulatorServer, parse_fault, serve
+from nxtsim.link.emulator import EmulatedNxt, EmulatorServer, parse_fault
 from nxtsim.link.serial_brick import SerialBrick
+from nxtsim.link.serve import serve
 from nxtsim.link.server import WRITTEN_KEPT
 
 BATTERY = lcp.frame(lcp.encode_command(lcp.GetBatteryLevel()))
