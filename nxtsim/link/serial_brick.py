@@ -8,8 +8,8 @@ The same controller class that learned in the simulator drives the real robot::
 
 The layers: a transport (:mod:`nxtsim.link.transport`: a serial device or TCP, each telegram
 behind its 2-byte length; or the USB cable, :mod:`nxtsim.link.usb`), an LCP client over it (:mod:`nxtsim.link.client`: retries, matching
-replies, resyncs, statistics), the sonar's I2C exchange (:mod:`nxtsim.link.sonar`), and this Brick
-API: step pacing and read-ahead.
+replies, resyncs, statistics), the sonar's I2C exchange (:mod:`nxtsim.link.sonar`), the read-ahead of
+a step's readings (:mod:`nxtsim.link.read_ahead`), and this Brick API: wiring, motors, step pacing.
 
 Timing (the facts: ~30 ms per change of direction on Bluetooth, so >= 60 ms per command with a
 reply; docs/real-robot.md gives the figures): commands that need no answer (motors, keep-alive,
@@ -33,13 +33,20 @@ import atexit
 import sys
 import time
 import weakref
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from typing import Any
 
 from nxtsim.errors import LinkError, PortError, ProtocolError, RunError
 from nxtsim.link import lcp
 from nxtsim.link.client import DEFAULT_TIMEOUT_S, FLUSH_QUIET_S, LcpClient
-from nxtsim.link.readings import READ_REQUEST, READ_VALUE, motor_command
+from nxtsim.link.read_ahead import (
+    BATTERY_CACHE_MS,
+    LOW_BATTERY_MV,
+    PREFETCH_MEMORY,
+    US_LEAD_MS,
+    ReadAhead,
+)
+from nxtsim.link.readings import motor_command
 from nxtsim.link.sonar import Sonar
 from nxtsim.link.stats import LinkStats
 from nxtsim.link.transport import link_name, open_transport, parse_brick_spec
@@ -58,14 +65,11 @@ __all__ = [
     "BATTERY_CACHE_MS",
     "US_LEAD_MS",
     "LOW_BATTERY_MV",
+    "PREFETCH_MEMORY",
 ]
 
 BT_DIRECTION_SWITCH_MS = 30  # ms: Bluetooth's cost of each change of direction (>= 60 ms a reply)
 KEEPALIVE_INTERVAL_MS = 60_000  # ms of brick time between KEEPALIVEs (sleep timer >= 2 min)
-BATTERY_CACHE_MS = 10_000  # ms of brick time a battery reading is reused (it changes slowly)
-US_LEAD_MS = 20  # ms of brick time before a step's deadline that the sonar transaction starts
-PREFETCH_MEMORY = 8  # steps: a reading taken within this many steps is read ahead
-LOW_BATTERY_MV = 7000  # mV: below this a warning says to change the batteries
 CLOSE_TIMEOUT_S = 0.5  # s: how long close() waits for the brake's confirmation
 
 
@@ -130,18 +134,16 @@ class SerialBrick:
             stats=self._stats,
         )
         self._sonar = Sonar(self._client, self.time_scale, self._warn)
+        self._readings = ReadAhead(
+            self._client, self._sonar, self._brick_ms,
+            time_scale=self.time_scale, prefetch=self.prefetch, warn=self._warn,
+        )  # fmt: skip
         # host-side state
         self._offset = {p: 0 for p in (0, 1, 2)}  # rotation count offsets (reset on the host)
         self._motor_state: dict[int, tuple[int, int]] = {}  # what SETOUTPUTSTATE last set
-        self._cache: dict[tuple[str, int], int] = {}  # readings of the current step
-        self._wanted: dict[tuple[str, int], int] = {}  # reading -> the last step it was taken
-        self._step_no = 0
-        self._battery: tuple[float, int] | None = None  # (brick ms, mV)
-        self._us_started: set[int] = set()  # sonar ports whose LSWRITE went out this step
         self._last_keepalive_ms = 0.0
         self.sleep_limit_ms: int | None = None
         self._budget_ms = 0.0
-        self._low_battery_warned = False
         self._t0 = time.monotonic()
         self._step_start = self._t0
         _OPEN.add(self)
@@ -165,7 +167,7 @@ class SerialBrick:
             raise LinkError(
                 f"no answer from a brick on {link_name(self.port_url)} ({exc})"
             ) from None
-        self._note_battery(battery.millivolts)
+        self._readings.note_battery(battery.millivolts)
         self.sleep_limit_ms = keep.sleep_limit
         self._last_keepalive_ms = self._brick_ms()
         setup: list[lcp.Command] = [lcp.ResetMotorPosition(p, False) for p in self.motors]
@@ -185,12 +187,11 @@ class SerialBrick:
         for p in self.ultrasonic_ports:
             self._sonar.check(p)
         # the first steps read ahead what the wiring offers, until the controller's own use shows
-        for p in self.motors:
-            self._wanted[("tacho", p)] = 0
-        for p in self.touch_ports:
-            self._wanted[("touch", p)] = 0
-        for p in self.ultrasonic_ports:
-            self._wanted[("us", p)] = 0
+        self._readings.expect(
+            [("tacho", p) for p in self.motors]
+            + [("touch", p) for p in self.touch_ports]
+            + [("us", p) for p in self.ultrasonic_ports]
+        )
         self._stats.end_step(record=False)
 
     def close(self) -> None:
@@ -241,74 +242,21 @@ class SerialBrick:
         if target < now:
             self._stats.count("overruns")
             target = now
-        self._step_no += 1
-        recent = self._recent()
-        us_ports = [p for (kind, p) in recent if kind == "us"] if self.prefetch else []
+        recent = self._readings.next_step()
+        us_ports = self._readings.sonar_ahead(recent)
         if us_ports:
-            lead = target - US_LEAD_MS / 1000.0 / self.time_scale
-            _sleep_until(lead)
-            self._sonar.start(us_ports)
-            self._us_started = set(us_ports)
+            _sleep_until(target - US_LEAD_MS / 1000.0 / self.time_scale)
+            self._readings.start_sonar(us_ports)
         _sleep_until(target)
         self._step_start = target
-        self._cache.clear()
+        self._readings.new_step()
         if self._brick_ms() - self._last_keepalive_ms >= KEEPALIVE_INTERVAL_MS:
             self._client.send([lcp.KeepAlive()])
             self._last_keepalive_ms = self._brick_ms()
             self._stats.count("keepalives")
-        if self.prefetch and recent:
-            self._fetch(recent)
-        self._us_started = set()
+        self._readings.fetch_step(recent)
 
     # ------------------------------------------------------------------ readings
-    def _fetch(self, keys: Iterable[tuple[str, int]]) -> None:
-        """Read ``keys`` (("touch", S2), ("tacho", OUT_B), ("us", S4), ("battery", 0)) in one
-        burst into the step's cache."""
-        keys = [k for k in keys if k not in self._cache]
-        if keys and ("battery", 0) in keys and self._battery_fresh():
-            keys.remove(("battery", 0))
-            self._cache[("battery", 0)] = self._battery[1]  # type: ignore[index]
-        if not keys:
-            return
-        us_new = [p for kind, p in keys if kind == "us" and p not in self._us_started]
-        if us_new:  # no transaction running for these: start one, give it a moment
-            self._sonar.start(us_new)
-            self._us_started.update(us_new)
-            time.sleep(US_LEAD_MS / 1000.0 / self.time_scale)
-        replies = self._client.transact([READ_REQUEST[kind](p) for kind, p in keys])
-        for (kind, p), reply in zip(keys, replies, strict=True):
-            if kind == "us":
-                self._cache[(kind, p)] = self._sonar.result(p, reply)
-                continue
-            self._cache[(kind, p)] = READ_VALUE[kind](reply)
-            if kind == "battery":
-                self._note_battery(reply.millivolts)
-
-    def _read(self, kind: str, port: int) -> int:
-        key = (kind, port)
-        self._wanted[key] = self._step_no
-        if key not in self._cache:
-            # a miss: read it together with the step's other usual readings, in one burst
-            self._fetch([key, *(k for k in self._recent() if k != key)] if self.prefetch else [key])
-        return self._cache[key]
-
-    def _recent(self) -> list[tuple[str, int]]:
-        return [k for k, last in self._wanted.items() if self._step_no - last <= PREFETCH_MEMORY]
-
-    def _battery_fresh(self) -> bool:
-        return self._battery is not None and (
-            self._brick_ms() - self._battery[0] < BATTERY_CACHE_MS
-        )
-
-    def _note_battery(self, mv: int) -> None:
-        self._battery = (self._brick_ms(), int(mv))
-        if mv < LOW_BATTERY_MV and not self._low_battery_warned:
-            self._low_battery_warned = True
-            self._warn(
-                f"the brick's battery reads {mv} mV (below {LOW_BATTERY_MV} mV): change or "
-                f"charge the batteries; a low battery makes the robot drift more (paper 5.2.4)"
-            )
-
     def motor_rotation_count(self, port: int) -> int:
         """Degrees the motor on a single port turned since its last reset (GETOUTPUTSTATE)."""
         singles = expand_output(port)
@@ -318,34 +266,31 @@ class SerialBrick:
                 f"{output_name(port)}"
             )
         p = singles[0]
-        return self._read("tacho", p) - self._offset[p]
+        return self._readings.read("tacho", p) - self._offset[p]
 
     def reset_rotation_count(self, port: int) -> None:
         """Zero the rotation count of the motor(s) on ``port`` (kept on the host: no command)."""
         for p in expand_output(port):
-            self._offset[p] = self._read("tacho", p)
+            self._offset[p] = self._readings.read("tacho", p)
 
     def sensor(self, port: int) -> int:
         """A touch sensor: 1 pressed, 0 released (GETINPUTVALUES, scaled != 0); a light sensor:
         percent (GETINPUTVALUES in PCTFULLSCALE mode, the scaled value)."""
         if port in self.light_ports:
-            return self._read("light", port)
+            return self._readings.read("light", port)
         if port not in self.touch_ports:
             raise PortError(self._no_sensor(port, "touch sensor"))
-        return self._read("touch", port)
+        return self._readings.read("touch", port)
 
     def sensor_us(self, port: int) -> int:
         """The ultrasonic sensor: cm, 255 = no echo (LSWRITE ``US_DISTANCE_QUERY``, LSREAD)."""
         if port not in self.ultrasonic_ports:
             raise PortError(self._no_sensor(port, "ultrasonic sensor"))
-        return self._read("us", port)
+        return self._readings.read("us", port)
 
     def battery_level(self) -> int:
         """Battery mV (GETBATTERYLEVEL; a reading is reused for ``BATTERY_CACHE_MS``)."""
-        if self._battery_fresh():
-            self._wanted[("battery", 0)] = self._step_no
-            return self._battery[1]  # type: ignore[index]
-        return self._read("battery", 0)
+        return self._readings.battery_mv()
 
     def _no_sensor(self, port: int, what: str) -> str:
         if port not in (0, 1, 2, 3):
@@ -403,7 +348,7 @@ class SerialBrick:
             "prefetch": self.prefetch,
             **self._stats.summary(),
             "step_budget_ms": round(self._budget_ms, 3),
-            "battery_mv": self._battery[1] if self._battery else None,
+            "battery_mv": self._readings.battery[1] if self._readings.battery else None,
             "sleep_limit_ms": self.sleep_limit_ms,
         }
 
