@@ -142,7 +142,7 @@ def test_nxt_screenshot_shows_the_running_programs_lcd(tmp_path) -> None:
     sim = nxtsim.Simulation(arena="A", seed=0)
     nxt = EmulatedNxt(sim, log=lambda text: None)
     nxt.program_runner = make_program_runner(sim.brick, seed=0)
-    nxt.files.files["lcd_hello.rxe"] = (HERE / "nxc" / "lcd_hello.rxe").read_bytes()
+    nxt.files.files["lcd_hello.rxe"] = (HERE.parent / "nxc" / "lcd_hello.rxe").read_bytes()
     server = EmulatorServer(nxt).start()
     try:
         with nxt.lock:
