@@ -227,9 +227,11 @@ def test_the_variable_reaches_nxtsim_in_another_process(tmp_path) -> None:
     import subprocess
     from pathlib import Path
 
-    tests = Path(__file__).parent
+    here = Path(__file__).resolve().parent  # the stand-in's folder; the repository two up
     env = dict(os.environ, NXTSIM_USB_BACKEND="usb_standin:one_brick")
-    env["PYTHONPATH"] = os.pathsep.join([str(tests.parent), str(tests), env.get("PYTHONPATH", "")])
+    env["PYTHONPATH"] = os.pathsep.join(
+        [str(here.parents[1]), str(here), env.get("PYTHONPATH", "")]
+    )
     argv = [sys.executable, "-m", "nxtsim", "run", "random_walk", "--brick", "usb", "--steps",
             "20", "--time-scale", "100", "--out", str(tmp_path / "r"), "--no-plots"]  # fmt: skip
     r = subprocess.run(argv, capture_output=True, text=True, timeout=120, env=env)
