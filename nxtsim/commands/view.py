@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
 def _view(args: argparse.Namespace) -> int:
     from nxtsim.errors import RunError
     from nxtsim.runner.resume import RunAlreadyComplete
-    from nxtsim.ui.viewer import view_run
+    from nxtsim.ui.watch import view_run
     from nxtsim.vm.limits import is_program_path
 
     if is_program_path(args.controller):  # a brick program: its LCD beside the arena

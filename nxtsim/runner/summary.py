@@ -154,57 +154,79 @@ def build_summary(
     match_flags: list[bool] | None,
     policy_changes: list[list],
 ) -> dict[str, Any]:
-    """The summary.json dict of a run (``learner`` None: a reflex run, the run facts only)."""
-    # longer than most functions: one literal that lists the file's keys in their order
+    """The summary.json dict of a run (``learner`` None: a reflex run, the run facts only).
+
+    Its keys in the file's order: the run's facts, how it learned, the policy it reached, what
+    the learner holds at the end.
+    """
     summary = _run_facts(task_cls, opts, arena_name, steps_done, n_steps, status)
     if learner is None:
         return summary
-    expected = task_cls.EXPECTED_POLICY
-    policy = [int(x) for x in learner.policy]
     summary.update(
         {
             "arithmetic": learner.arithmetic,
             "algorithm": learner.algorithm,
             "exploit": bool(opts.exploit),
-            "parameters": {
-                "alpha": learner.alpha_schedule.to_dict(),
-                "gamma": learner.gamma,
-                "epsilon": learner.exploration.epsilon,
-                "least_explored": learner.exploration.least_explored,
-                "fp": learner.fp,
-                "bits": learner.bits,
-                "step_time_ms": task_cls.STEP_TIME,
-                "n_states": task_cls.N_STATES,
-                "n_actions": task_cls.N_ACTIONS,
-                "initial_policy": list(learner.initial_policy),
-            },
-            "policy": {state_label(i + 1): action_label(a) for i, a in enumerate(policy)},
-            "expected_policy": (
-                {
-                    state_label(i + 1): [action_label(a) for a in sorted(ok)]
-                    for i, ok in enumerate(expected)
-                }
-                if expected
-                else None
-            ),
-            "expected_policy_match": (policy_matches(policy, expected) if expected else None),
-            "learned_at_step": (learned_at_step(match_flags) if expected and match_flags else None),
-            "policy_reached_at_step": (
-                reached_at_step(match_flags) if expected and match_flags else None
-            ),
+            "parameters": _parameters(task_cls, learner),
+            **_policy(task_cls, learner, match_flags),
             "policy_changes": policy_changes,
-            "overflow_events": len(learner.overflow_events),
-            "overflow_details": learner.overflow_events[:100],
-            "q": learner.q.round(6).tolist(),
-            "v": learner.v.round(6).tolist(),
-            "q_fp": learner.q_raw.tolist() if learner.fixed else None,
-            "exploration": learner.exploration_counts.tolist(),
-            "frequentist_counts": learner.frequentist_counts.tolist(),
-            "state_names": list(task_cls.STATE_NAMES),
-            "action_names": list(task_cls.ACTION_NAMES),
+            **_learned(task_cls, learner),
         }
     )
     return summary
+
+
+def _parameters(task_cls, learner) -> dict[str, Any]:
+    """The learning parameters and the task's sizes."""
+    return {
+        "alpha": learner.alpha_schedule.to_dict(),
+        "gamma": learner.gamma,
+        "epsilon": learner.exploration.epsilon,
+        "least_explored": learner.exploration.least_explored,
+        "fp": learner.fp,
+        "bits": learner.bits,
+        "step_time_ms": task_cls.STEP_TIME,
+        "n_states": task_cls.N_STATES,
+        "n_actions": task_cls.N_ACTIONS,
+        "initial_policy": list(learner.initial_policy),
+    }
+
+
+def _policy(task_cls, learner, match_flags: list[bool] | None) -> dict[str, Any]:
+    """The policy reached, the expected one (None when the task names none) and when it matched."""
+    expected = task_cls.EXPECTED_POLICY
+    policy = [int(x) for x in learner.policy]
+    return {
+        "policy": {state_label(i + 1): action_label(a) for i, a in enumerate(policy)},
+        "expected_policy": (
+            {
+                state_label(i + 1): [action_label(a) for a in sorted(ok)]
+                for i, ok in enumerate(expected)
+            }
+            if expected
+            else None
+        ),
+        "expected_policy_match": (policy_matches(policy, expected) if expected else None),
+        "learned_at_step": (learned_at_step(match_flags) if expected and match_flags else None),
+        "policy_reached_at_step": (
+            reached_at_step(match_flags) if expected and match_flags else None
+        ),
+    }
+
+
+def _learned(task_cls, learner) -> dict[str, Any]:
+    """What the learner holds at the end: overflows, Q and V, counts, the states' and actions' names."""
+    return {
+        "overflow_events": len(learner.overflow_events),
+        "overflow_details": learner.overflow_events[:100],
+        "q": learner.q.round(6).tolist(),
+        "v": learner.v.round(6).tolist(),
+        "q_fp": learner.q_raw.tolist() if learner.fixed else None,
+        "exploration": learner.exploration_counts.tolist(),
+        "frequentist_counts": learner.frequentist_counts.tolist(),
+        "state_names": list(task_cls.STATE_NAMES),
+        "action_names": list(task_cls.ACTION_NAMES),
+    }
 
 
 def line_summary(steps_csv: Path, arena) -> dict[str, float]:

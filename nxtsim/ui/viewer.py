@@ -1,4 +1,4 @@
-"""The live pygame viewer: watch a run learn (``nxtsim view``), and record it.
+"""The live pygame viewer: watch a run learn, and record it.
 
 :class:`LiveViewer` watches a run of :func:`nxtsim.runner.run.run_task` through its ``on_step``
 hook, with the brick's three buttons (single step, exploit, save and stop), pause, speed from real
@@ -7,7 +7,9 @@ key-help overlay. Its handlers take plain pygame events, so tests drive them wit
 (Minigrid style). :class:`~nxtsim.ui.recording.Recorder` writes ``.png`` (the last frame), ``.gif`` or
 ``.mp4`` (the run), drawn without the interactive hints. :func:`open_window` raises
 :class:`~nxtsim.errors.DisplayError` with what to do instead when there is no display. The
-drawing itself is in :mod:`nxtsim.ui.drawing`, the replay in :mod:`nxtsim.ui.replay`.
+drawing itself is in :mod:`nxtsim.ui.drawing`, the replay in :mod:`nxtsim.ui.replay`, and
+``nxtsim view``'s run (options, window, recording, the end held on screen) in
+:mod:`nxtsim.ui.watch`.
 """
 
 from __future__ import annotations
@@ -17,13 +19,11 @@ import os
 import time
 from collections import deque
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import pygame  # noqa: E402
 
-from nxtsim.errors import RunError
 from nxtsim.runner.setup import build_simulation
 from nxtsim.ui.drawing import (
     COLORS,
@@ -31,7 +31,6 @@ from nxtsim.ui.drawing import (
     PANEL_WIDTH,
     SPEEDS,
     TRAIL_STEPS,
-    WINDOW_SIZE,
     PanelInfo,
     PanelLayout,
     RobotState,
@@ -45,9 +44,9 @@ from nxtsim.ui.drawing import (
 )
 from nxtsim.ui.panel import draw_brick_buttons
 from nxtsim.ui.recording import Recorder
-from nxtsim.ui.window import display_available, no_events, open_window, speed_index
+from nxtsim.ui.window import no_events, open_window, speed_index
 
-__all__ = ["LiveViewer", "Recorder", "open_window", "build_simulation", "view_run"]
+__all__ = ["LiveViewer", "Recorder", "open_window", "build_simulation"]
 
 
 # ---------------------------------------------------------------------------- live viewing
@@ -367,75 +366,3 @@ class LiveViewer:
             )
             pygame.display.flip()
             self.sleep(0.05)
-
-
-def view_run(
-    opts,
-    *,
-    speed: float = 10.0,
-    record: str | Path | None = None,
-    record_width: int | None = None,
-    record_every: int | None = None,
-    window: bool | None = None,
-    size: tuple[int, int] = WINDOW_SIZE,
-    hold: bool = True,
-    plots: bool = True,
-    resume: str | Path | None = None,
-):
-    """Run ``opts`` as ``nxtsim run`` does, watched; returns ``(RunResult, LiveViewer)``.
-
-    ``window`` None opens a window unless only recording was asked for without a display; with
-    ``window=False`` everything is drawn off-screen (``record`` then keeps the pictures).
-    """
-    from nxtsim.runner.run import resume_options, run_task
-    from nxtsim.tasks.registry import load_task
-
-    if resume is not None:
-        opts = resume_options(resume)
-    if opts.brick != "sim":
-        raise RunError(
-            "nxtsim view draws the simulation: --brick must be sim; watch a real brick's run "
-            "afterwards with nxtsim replay RUN_DIR"
-        )
-    cls = load_task(opts.controller)
-    recorder = Recorder(record, width=record_width) if record else None
-    if window is None:
-        window = not (recorder is not None and not display_available())
-    if not window:
-        speed = math.inf  # nobody is watching: no pacing
-    pygame.font.init()
-    surface = open_window(size, f"nxtsim view: {cls.NAME}") if window else pygame.Surface(size)
-    n_steps = opts.steps if opts.steps is not None else cls.N_STEPS
-    if record_every is None:
-        record_every = recorder.default_every(n_steps) if recorder is not None else n_steps
-    sim = build_simulation(opts)
-    viewer = LiveViewer(
-        sim,
-        cls,
-        surface,
-        speed=speed,
-        window=window,
-        recorder=recorder,
-        record_every=record_every,
-        n_steps=n_steps,
-    )
-    try:
-        result = run_task(
-            None if resume is not None else opts,
-            resume=resume,
-            sim=sim,
-            on_step=viewer.on_step,
-            plots=plots,
-        )
-        if recorder is not None:
-            recorder.close(viewer.render(interactive=False))
-        viewer.render()
-        if hold and result.status == "complete":
-            from nxtsim.runner.loop import StopOnSignal
-
-            with StopOnSignal() as stop:  # killed while showing the end: still say where it is
-                viewer.hold(stop)
-    finally:
-        if window:
-            pygame.display.quit()
-    return result, viewer

@@ -13,6 +13,7 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 from nxtsim.errors import ProgramError
 
@@ -90,12 +91,60 @@ def _align(off: int) -> int:
     return off + (off & 1)
 
 
+class _Header(NamedTuple):
+    """The eleven u16 words after the format string, in the file's order."""
+
+    toc_count: int
+    ds_size: int  # bytes of dataspace
+    static_size: int  # bytes of it that the TOC lays out
+    defaults_size: int  # bytes of the defaults stream
+    dyn_defaults_offset: int  # bytes into the defaults stream
+    dyn_defaults_size: int  # bytes
+    mem_mgr_head: int
+    mem_mgr_tail: int
+    dope_vector_offset: int  # bytes into the dataspace
+    clump_count: int
+    code_count: int  # u16 words
+
+
+class _Sections(NamedTuple):
+    """Where each section starts (bytes into the file), and each clump's dependent count."""
+
+    toc: int
+    defaults: int
+    clumps: int
+    dependents: int
+    code: int
+    dep_counts: list[int]
+
+
 def parse_rxe(data: bytes, name: str = "program.rxe") -> Program:
     """Validate the bytes of an RXE file and return its :class:`Program`.
 
-    Long by design: the file's sections in their order, each with its own check and message.
+    The file's sections in their order, each with its own check and message: the format string
+    and version, the header, where the sections lie, the TOC, the clumps, the defaults.
     """
     where = f"{name}:"
+    version = _check_format(data, where)
+    head = _read_header(data, where)
+    at = _find_sections(data, head, where)
+    toc = [TocEntry(data[at.toc + 4 * i], data[at.toc + 4 * i + 1],
+                    _u16(data, at.toc + 4 * i + 2)) for i in range(head.toc_count)]  # fmt: skip
+    _check_toc(toc, head.ds_size, where)
+    if head.ds_size + head.clump_count * 16 > POOL_MAX_SIZE:
+        raise ProgramError(
+            f"{where} dataspace of {head.ds_size} bytes does not fit the brick's "
+            f"{POOL_MAX_SIZE}-byte memory pool"
+        )
+    code = list(struct.unpack_from(f"<{head.code_count}H", data, at.code))
+    clumps = _read_clumps(data, at.clumps, at.dependents, at.dep_counts, head.code_count, where)
+    dataspace = _initial_dataspace(toc, data, head, at.defaults, where)
+    return Program(name, version, toc, dataspace, head.static_size, head.dope_vector_offset,
+                   clumps, code, len(data))  # fmt: skip
+
+
+def _check_format(data: bytes, where: str) -> int:
+    """The header's length, the format string and a version firmware 1.29 runs; the version."""
     if len(data) < HEADER_SIZE:
         raise ProgramError(
             f"{where} truncated file: {len(data)} bytes, shorter than the {HEADER_SIZE}-byte "
@@ -112,61 +161,59 @@ def parse_rxe(data: bytes, name: str = "program.rxe") -> Program:
             f"{where} file format version {major}.{minor} is not one firmware 1.29 runs "
             f"(0.{OLDEST_VERSION & 0xFF} to {NEWEST_MAJOR}.x)"
         )
-    (toc_count, ds_size, static_size, defaults_size, dyn_off, dyn_size, _head, _tail,
-     dv_offset, clump_count, code_count) = struct.unpack_from("<11H", data, 16)  # fmt: skip
-    if clump_count == 0 or clump_count >= NOT_A_CLUMP:
-        raise ProgramError(f"{where} bad clump count {clump_count}: allowed 1..254")
-    if code_count == 0:
+    return (major << 8) | minor
+
+
+def _read_header(data: bytes, where: str) -> _Header:
+    head = _Header._make(struct.unpack_from("<11H", data, FORMAT_STRING_SIZE))
+    if head.clump_count == 0 or head.clump_count >= NOT_A_CLUMP:
+        raise ProgramError(f"{where} bad clump count {head.clump_count}: allowed 1..254")
+    if head.code_count == 0:
         raise ProgramError(f"{where} no code (code word count 0)")
-    off = _align(HEADER_SIZE)
-    toc_off = off
-    off = _align(off + 4 * toc_count)
-    defaults_off = off
-    off = _align(off + defaults_size)
-    clumps_off = off
-    off += CLUMP_RECORD_SIZE * clump_count
-    if off > len(data):
+    return head
+
+
+def _find_sections(data: bytes, head: _Header, where: str) -> _Sections:
+    """The sections' offsets, each aligned to 2 bytes; the file must end where the code ends."""
+    toc_off = _align(HEADER_SIZE)
+    defaults_off = _align(toc_off + 4 * head.toc_count)
+    clumps_off = _align(defaults_off + head.defaults_size)
+    deps_off = clumps_off + CLUMP_RECORD_SIZE * head.clump_count
+    if deps_off > len(data):
         raise ProgramError(
             f"{where} truncated file: {len(data)} bytes, but the header declares "
-            f"{toc_count} TOC entries, {defaults_size} bytes of defaults and {clump_count} "
-            f"clumps, which end at byte {off}"
+            f"{head.toc_count} TOC entries, {head.defaults_size} bytes of defaults and "
+            f"{head.clump_count} clumps, which end at byte {deps_off}"
         )
-    dep_counts = [data[clumps_off + 4 * i + 1] for i in range(clump_count)]
-    deps_off = off
-    off = _align(off + sum(dep_counts))
-    code_off = off
-    expected = code_off + 2 * code_count
+    dep_counts = [data[clumps_off + 4 * i + 1] for i in range(head.clump_count)]
+    code_off = _align(deps_off + sum(dep_counts))
+    expected = code_off + 2 * head.code_count
     if len(data) < expected:
         raise ProgramError(
             f"{where} truncated file: {len(data)} bytes, the header's sections and "
-            f"{code_count} code words need {expected}"
+            f"{head.code_count} code words need {expected}"
         )
     if len(data) != expected:
         raise ProgramError(
             f"{where} file size {len(data)} does not match its header (sections end at byte "
             f"{expected}): not a valid RXE"
         )
-    toc = [TocEntry(data[toc_off + 4 * i], data[toc_off + 4 * i + 1],
-                    _u16(data, toc_off + 4 * i + 2)) for i in range(toc_count)]  # fmt: skip
-    _check_toc(toc, ds_size, where)
-    if ds_size + clump_count * 16 > POOL_MAX_SIZE:
-        raise ProgramError(
-            f"{where} dataspace of {ds_size} bytes does not fit the brick's {POOL_MAX_SIZE}-byte "
-            "memory pool"
-        )
-    code = list(struct.unpack_from(f"<{code_count}H", data, code_off))
-    clumps = _read_clumps(data, clumps_off, deps_off, dep_counts, code_count, where)
-    dataspace = bytearray(max(ds_size, static_size + dyn_size))
+    return _Sections(toc_off, defaults_off, clumps_off, deps_off, code_off, dep_counts)
+
+
+def _initial_dataspace(toc, data: bytes, head: _Header, defaults_off: int, where: str) -> bytearray:
+    """The dataspace image: the static defaults inflated, then the dynamic ones copied after."""
+    dataspace = bytearray(max(head.ds_size, head.static_size + head.dyn_defaults_size))
     end = _inflate_defaults(toc, data, defaults_off, dataspace, where)
-    if end != dyn_off or dyn_off + dyn_size != defaults_size:
+    dyn_off, dyn_size = head.dyn_defaults_offset, head.dyn_defaults_size
+    if end != dyn_off or dyn_off + dyn_size != head.defaults_size:
         raise ProgramError(
             f"{where} bad defaults: static defaults end at byte {end}, the header puts dynamic "
-            f"defaults at {dyn_off} (+{dyn_size} of {defaults_size})"
+            f"defaults at {dyn_off} (+{dyn_size} of {head.defaults_size})"
         )
     dyn = data[defaults_off + dyn_off : defaults_off + dyn_off + dyn_size]
-    dataspace[static_size : static_size + dyn_size] = dyn
-    return Program(name, (major << 8) | minor, toc, dataspace, static_size, dv_offset,
-                   clumps, code, len(data))  # fmt: skip
+    dataspace[head.static_size : head.static_size + dyn_size] = dyn
+    return dataspace
 
 
 def _check_toc(toc: list[TocEntry], ds_size: int, where: str) -> None:

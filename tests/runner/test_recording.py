@@ -13,7 +13,7 @@ from PIL import Image
 from nxtsim.runner.run import RunOptions, run_task
 from nxtsim.ui.drawing import COLORS
 from nxtsim.ui.recording import FRAME_BUDGET, GIF_COLOURS, Recorder
-from nxtsim.ui.viewer import view_run
+from nxtsim.ui.watch import view_run
 
 
 def mp4_frames(path) -> tuple[dict, int]:

@@ -19,7 +19,8 @@ from nxtsim.runner.run import RunOptions, run_task
 from nxtsim.tasks.registry import load_task
 from nxtsim.ui.drawing import COLORS, SPEEDS, bumper_polylines
 from nxtsim.ui.replay import ReplayViewer, RunLog
-from nxtsim.ui.viewer import LiveViewer, Recorder, build_simulation, open_window, view_run
+from nxtsim.ui.viewer import LiveViewer, Recorder, build_simulation, open_window
+from nxtsim.ui.watch import view_run
 
 SIZE = (1200, 720)
 SHOTS = Path(os.environ.get("NXTSIM_SHOTS", "")) if os.environ.get("NXTSIM_SHOTS") else None
