@@ -14,6 +14,7 @@ from nxtsim.vm.ops_data import build_data_op
 from nxtsim.vm.ops_flow import build_flow_op
 from nxtsim.vm.ops_io import build_io_op
 from nxtsim.vm.ops_math import BINOPS, build_binop, build_cmp, build_tst, build_unop
+from nxtsim.vm.ops_string import build_string_op
 from nxtsim.vm.rxe import TC_ARRAY, TC_MUTEX
 
 __all__ = ["decode_program", "OPCODE_NAMES"]
@@ -177,7 +178,7 @@ def _build(vm, op, cc, args, pc, nxt, where):
         f = build_io_op(vm, op, args, nxt, where)
     if f is not None:
         return f
-    f = build_data_op(vm, op, args, nxt, where)
+    f = build_data_op(vm, op, args, nxt, where) or build_string_op(vm, op, args, nxt, where)
     if f is None:
         raise ProgramError(f"{where}: opcode 0x{op:02X} is not supported")
     return f
