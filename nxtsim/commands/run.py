@@ -15,8 +15,8 @@ NAME = "run"
 HELP = "run a controller (default: wander-1 in arena A) and print the learned policy"
 
 
+# long: an argparse table, one add_argument per flag of nxtsim run (nxtsim view shares them)
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    # long but flat: one add_argument per flag of nxtsim run (nxtsim view shares them)
     p.add_argument(
         "controller",
         nargs="?",

@@ -1,12 +1,13 @@
-"""The code keeps issue 20's shape: no function with more than 12 parameters, few functions over 60
-lines (each with a ``# long:`` comment above it saying why), no module over 400 lines.
+"""The code keeps issue 20's shape: no function with more than 12 parameters, at most 5 functions
+over 60 lines (each with a ``# long: why`` comment right above its ``def`` or its decorators), no
+module over 400 lines.
 
 An AST scan of ``nxtsim/``: a function's length runs from its ``def`` line to its last line (its
 decorators and the comments above it not counted); its parameters are every name it takes, ``*args``
-and ``**kwargs`` counted once each, ``self`` and ``cls`` not. The learner, analysis and simulation
-packages keep the limits strictly; the whole package's counts are checked against the issue's
-limits too (other parts are being reshaped: that test reports them, and is expected to fail until
-they are done).
+and ``**kwargs`` counted once each, ``self`` and ``cls`` not. A reason is a comment line among the
+comment lines directly above the function that starts with ``# long:`` and says something after
+it. The packages in ``KEPT`` have no long function at all; the whole package keeps the issue's
+limits.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import pytest
 import nxtsim
 
 PACKAGE = Path(nxtsim.__file__).parent
-KEPT = ("learning", "analysis", "sim")  # the packages that keep the limits now
+KEPT = ("learning", "analysis", "sim", "ui", "runner", "vm")  # no long function at all
 MAX_PARAMETERS, MAX_LINES, MAX_LONG, MAX_MODULE_LINES = 12, 60, 5, 400
 REASON = "# long:"  # the comment above a function over MAX_LINES that says why
 
@@ -46,7 +47,7 @@ def _functions(path: Path):
         while k >= 0 and lines[k].strip().startswith("#"):
             above.append(lines[k].strip())
             k -= 1
-        reason = any(line.startswith(REASON) for line in above)
+        reason = any(line.startswith(REASON) and line[len(REASON) :].strip() for line in above)
         yield node.name, node.lineno, n_params, node.end_lineno - node.lineno + 1, reason
 
 
@@ -77,12 +78,15 @@ def test_the_scan_sees_what_it_counts(tmp_path):
         "def few(a, b, *args, **kw):\n    pass\n\n\n"
         "class C:\n    def many(self, " + ", ".join(f"p{i}" for i in range(13)) + "):\n"
         "        pass\n\n\n"
-        "# long: a table\n@staticmethod\ndef table():\n" + body + "\n",
+        "# long: a table\n# (of the opcodes)\n@staticmethod\ndef table():\n" + body + "\n\n\n"
+        "# long:\ndef unsaid():\n" + body + "\n\n\n"
+        "# long: not right above it\n\ndef apart():\n" + body + "\n",
         encoding="utf-8",
     )
     got = {name: (n_params, length, reason) for name, _, n_params, length, reason in
            _functions(module)}  # fmt: skip
-    assert got == {"few": (4, 2, False), "many": (13, 2, False), "table": (0, 62, True)}
+    assert got == {"few": (4, 2, False), "many": (13, 2, False), "table": (0, 62, True),
+                   "unsaid": (0, 62, False), "apart": (0, 62, False)}  # fmt: skip
 
 
 @pytest.mark.parametrize("package", KEPT)
@@ -100,7 +104,6 @@ def test_kept_packages_have_no_module_over_400_lines(package):
     assert _offenders(_modules(package))["modules"] == []
 
 
-@pytest.mark.xfail(reason="issue 20: the other packages are still being reshaped", strict=False)
 def test_the_whole_package_keeps_the_limits():
     found = _offenders(_modules())
     assert found["parameters"] == [], found["parameters"]
