@@ -38,7 +38,7 @@ __all__ = [
 
 class PolicyTracker:
     """The greedy policy as the run goes: its text for the log, the steps it changed at, and
-    whether it matched the task's expected policy at each step."""
+    whether it matched the controller's expected policy at each step."""
 
     def __init__(self, learner, expected):
         self.expected = expected
@@ -80,11 +80,11 @@ def policy_changes_from_log(steps_csv: Path, initial_policy) -> list[list]:
     return changes
 
 
-def motor_stall_volts(spec, task_cls) -> float | None:
-    """The battery voltage below which the task's strongest wheel power no longer turns the
+def motor_stall_volts(spec, controller_cls) -> float | None:
+    """The battery voltage below which the controller's strongest wheel power no longer turns the
     motors: power / 100 x battery must pass the motor's deadband (``RobotSpec.motor_deadband_v``,
-    plus the right motor's extra). None for a task that declares no ``WHEEL_POWERS``."""
-    powers = getattr(task_cls, "WHEEL_POWERS", None) or {}
+    plus the right motor's extra). None for a controller that declares no ``WHEEL_POWERS``."""
+    powers = getattr(controller_cls, "WHEEL_POWERS", None) or {}
     strongest = max((abs(p) for pair in powers.values() for p in pair), default=0)
     if not strongest:
         return None
@@ -92,7 +92,7 @@ def motor_stall_volts(spec, task_cls) -> float | None:
     return round(deadband * 100.0 / strongest, 3)
 
 
-def battery_summary(steps_csv: Path, spec, task_cls) -> dict[str, Any]:
+def battery_summary(steps_csv: Path, spec, controller_cls) -> dict[str, Any]:
     """The battery's story of a run, from the log: the lowest reading, and the first step it read
     below the empty cells' voltage (``RobotSpec.battery_empty_v``) and below the voltage at which
     the motors stop turning (:func:`motor_stall_volts`), each None if it never did."""
@@ -103,7 +103,7 @@ def battery_summary(steps_csv: Path, spec, task_cls) -> dict[str, Any]:
     ]
     if not readings:
         return {}
-    stall = motor_stall_volts(spec, task_cls)
+    stall = motor_stall_volts(spec, controller_cls)
 
     def first_below(volts):
         return next((k for k, v in readings if volts is not None and v < volts), None)
@@ -126,11 +126,11 @@ def _physics(opts) -> dict | None:
     return physics_record()
 
 
-def _run_facts(task_cls, opts, arena_name: str, steps_done: int, n_steps: int, status: str):
-    builtin = Path(task_cls.SOURCE).parent.name == "controllers"
+def _run_facts(controller_cls, opts, arena_name: str, steps_done: int, n_steps: int, status: str):
+    builtin = Path(controller_cls.SOURCE).parent.name == "controllers"
     return {
-        "task": task_cls.NAME,
-        "controller": task_cls.NAME if builtin else task_cls.SOURCE,
+        "task": controller_cls.NAME,
+        "controller": controller_cls.NAME if builtin else controller_cls.SOURCE,
         "arena": arena_name,
         "seed": opts.seed,
         "steps": steps_done,
@@ -139,12 +139,12 @@ def _run_facts(task_cls, opts, arena_name: str, steps_done: int, n_steps: int, s
         "brick": opts.brick,
         "physics": _physics(opts),
         # what replay and calibrate read instead of the code
-        **recorded_controller_fields(task_cls),
+        **recorded_controller_fields(controller_cls),
     }
 
 
 def build_summary(
-    task_cls,
+    controller_cls,
     opts,
     learner,
     *,
@@ -155,57 +155,79 @@ def build_summary(
     match_flags: list[bool] | None,
     policy_changes: list[list],
 ) -> dict[str, Any]:
-    """The summary.json dict of a run (``learner`` None: a reflex run, the run facts only)."""
-    # longer than most functions: one literal that lists the file's keys in their order
-    summary = _run_facts(task_cls, opts, arena_name, steps_done, n_steps, status)
+    """The summary.json dict of a run (``learner`` None: a reflex run, the run facts only).
+
+    Its keys in the file's order: the run's facts, how it learned, the policy it reached, what
+    the learner holds at the end.
+    """
+    summary = _run_facts(controller_cls, opts, arena_name, steps_done, n_steps, status)
     if learner is None:
         return summary
-    expected = task_cls.EXPECTED_POLICY
-    policy = [int(x) for x in learner.policy]
     summary.update(
         {
             "arithmetic": learner.arithmetic,
             "algorithm": learner.algorithm,
             "exploit": bool(opts.exploit),
-            "parameters": {
-                "alpha": learner.alpha_schedule.to_dict(),
-                "gamma": learner.gamma,
-                "epsilon": learner.exploration.epsilon,
-                "least_explored": learner.exploration.least_explored,
-                "fp": learner.fp,
-                "bits": learner.bits,
-                "step_time_ms": task_cls.STEP_TIME,
-                "n_states": task_cls.N_STATES,
-                "n_actions": task_cls.N_ACTIONS,
-                "initial_policy": list(learner.initial_policy),
-            },
-            "policy": {state_label(i + 1): action_label(a) for i, a in enumerate(policy)},
-            "expected_policy": (
-                {
-                    state_label(i + 1): [action_label(a) for a in sorted(ok)]
-                    for i, ok in enumerate(expected)
-                }
-                if expected
-                else None
-            ),
-            "expected_policy_match": (policy_matches(policy, expected) if expected else None),
-            "learned_at_step": (learned_at_step(match_flags) if expected and match_flags else None),
-            "policy_reached_at_step": (
-                reached_at_step(match_flags) if expected and match_flags else None
-            ),
+            "parameters": _parameters(controller_cls, learner),
+            **_policy(controller_cls, learner, match_flags),
             "policy_changes": policy_changes,
-            "overflow_events": len(learner.overflow_events),
-            "overflow_details": learner.overflow_events[:100],
-            "q": learner.q.round(6).tolist(),
-            "v": learner.v.round(6).tolist(),
-            "q_fp": learner.q_raw.tolist() if learner.fixed else None,
-            "exploration": learner.exploration_counts.tolist(),
-            "frequentist_counts": learner.frequentist_counts.tolist(),
-            "state_names": list(task_cls.STATE_NAMES),
-            "action_names": list(task_cls.ACTION_NAMES),
+            **_learned(controller_cls, learner),
         }
     )
     return summary
+
+
+def _parameters(controller_cls, learner) -> dict[str, Any]:
+    """The learning parameters and the controller's sizes."""
+    return {
+        "alpha": learner.alpha_schedule.to_dict(),
+        "gamma": learner.gamma,
+        "epsilon": learner.exploration.epsilon,
+        "least_explored": learner.exploration.least_explored,
+        "fp": learner.fp,
+        "bits": learner.bits,
+        "step_time_ms": controller_cls.STEP_TIME,
+        "n_states": controller_cls.N_STATES,
+        "n_actions": controller_cls.N_ACTIONS,
+        "initial_policy": list(learner.initial_policy),
+    }
+
+
+def _policy(controller_cls, learner, match_flags: list[bool] | None) -> dict[str, Any]:
+    """The policy reached, the expected one (None when the controller names none) and when it matched."""
+    expected = controller_cls.EXPECTED_POLICY
+    policy = [int(x) for x in learner.policy]
+    return {
+        "policy": {state_label(i + 1): action_label(a) for i, a in enumerate(policy)},
+        "expected_policy": (
+            {
+                state_label(i + 1): [action_label(a) for a in sorted(ok)]
+                for i, ok in enumerate(expected)
+            }
+            if expected
+            else None
+        ),
+        "expected_policy_match": (policy_matches(policy, expected) if expected else None),
+        "learned_at_step": (learned_at_step(match_flags) if expected and match_flags else None),
+        "policy_reached_at_step": (
+            reached_at_step(match_flags) if expected and match_flags else None
+        ),
+    }
+
+
+def _learned(controller_cls, learner) -> dict[str, Any]:
+    """What the learner holds at the end: overflows, Q and V, counts, the states' and actions' names."""
+    return {
+        "overflow_events": len(learner.overflow_events),
+        "overflow_details": learner.overflow_events[:100],
+        "q": learner.q.round(6).tolist(),
+        "v": learner.v.round(6).tolist(),
+        "q_fp": learner.q_raw.tolist() if learner.fixed else None,
+        "exploration": learner.exploration_counts.tolist(),
+        "frequentist_counts": learner.frequentist_counts.tolist(),
+        "state_names": list(controller_cls.STATE_NAMES),
+        "action_names": list(controller_cls.ACTION_NAMES),
+    }
 
 
 def line_summary(steps_csv: Path, arena) -> dict[str, float]:

@@ -19,7 +19,8 @@ from nxtsim.errors import DisplayError
 from nxtsim.runner.run import RunOptions, run_controller
 from nxtsim.ui.drawing import COLORS, SPEEDS, bumper_polylines
 from nxtsim.ui.replay import ReplayViewer, RunLog
-from nxtsim.ui.viewer import LiveViewer, Recorder, build_simulation, open_window, view_run
+from nxtsim.ui.viewer import LiveViewer, Recorder, build_simulation, open_window
+from nxtsim.ui.watch import view_run
 
 SIZE = (1200, 720)
 SHOTS = Path(os.environ.get("NXTSIM_SHOTS", "")) if os.environ.get("NXTSIM_SHOTS") else None
@@ -209,6 +210,7 @@ def test_save_and_stop_keeps_the_checkpoint(tmp_path):
     assert (tmp_path / "r" / "checkpoint.json").exists()
 
 
+@pytest.mark.slow
 def test_exploit_button_switches_off_exploration():
     opts = RunOptions(controller="wander-1", arena="A", steps=300, seed=0)
     sim = build_simulation(opts)
