@@ -6,8 +6,8 @@ import json
 
 import pytest
 from helpers import cli
-
 from nxtsim.benchmarks.baseline_bench import baseline_loop, baseline_robot
+
 from nxtsim.commands.bench import FIGURES, REALTIME, over_baseline_key
 
 

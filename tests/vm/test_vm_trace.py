@@ -100,15 +100,21 @@ def test_the_path_is_read_back_in_bounded_memory(tmp_path):
     assert xy[0] == (0.0, 1.0) and xy[-1][0] > 9000
 
 
+#: the child's own peak: VmHWM, the high-water mark of this process image (getrusage's ru_maxrss
+#: would not do: Linux carries it across exec, so a child of a big pytest process reports the
+#: parent's size at the fork)
 PEAK_RSS = textwrap.dedent("""
-    import resource, sys
+    import sys
     from nxtsim.runner.vm_run import BrickInputs, run_program
     r = run_program(sys.argv[1], out=sys.argv[2], time_limit_s=float(sys.argv[3]), plots=True)
-    print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, r.summary["trace"]["rows"])
+    with open("/proc/self/status") as status:
+        hwm_kb = next(int(line.split()[1]) for line in status if line.startswith("VmHWM:"))
+    print(hwm_kb, r.summary["trace"]["rows"])
 """)
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="VmHWM is Linux's")
 def test_peak_memory_does_not_grow_with_the_length_of_the_run(tmp_path):
     """10 s and 40 s of a tight OnFwd loop, with the plots, each in a fresh process."""
     peak_kb, rows = {}, {}
