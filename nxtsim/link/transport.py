@@ -131,7 +131,13 @@ class SerialTransport(Transport):
         import serial
 
         self.name = str(device)
-        self._serial_error = serial.SerialException
+        self._serial_error: tuple[type[Exception], ...] = (serial.SerialException,)
+        try:  # pyserial's flush() is termios' tcdrain, whose error is no OSError
+            import termios
+
+            self._serial_error += (termios.error,)
+        except ImportError:  # pragma: no cover - Windows
+            pass
         try:
             self._ser: Any = serial.serial_for_url(
                 self.name, baudrate=baudrate, timeout=timeout, write_timeout=timeout
