@@ -341,6 +341,7 @@ def _stopped_within(proc: subprocess.Popen, seconds: float) -> str:
     return err
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_a_running_controller_and_resume_continues(tmp_path):
     path = write_controller(tmp_path)
     out = tmp_path / "run"

@@ -37,6 +37,7 @@ def student_run(tmp_path_factory):
     return src, out
 
 
+@pytest.mark.slow
 def test_replay_reads_names_and_policy_without_importing_the_controller(student_run, tmp_path):
     src, out = student_run
     log = RunLog.load(out)

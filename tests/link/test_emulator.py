@@ -257,6 +257,7 @@ _FUZZ_NXT = _nxt()
 _opcodes = st.sampled_from(sorted(lcp.ALL_COMMANDS) + [0x42, 0xFF])
 
 
+@pytest.mark.slow
 @settings(max_examples=400, deadline=None)
 @given(st.sampled_from([0x00, 0x80, 0x01, 0x81, 0x02, 0x55]), _opcodes, st.binary(max_size=130))
 def test_the_emulated_brick_answers_any_telegram(kind: int, opcode: int, body: bytes) -> None:
@@ -267,6 +268,7 @@ def test_the_emulated_brick_answers_any_telegram(kind: int, opcode: int, body: b
         assert reply is None
 
 
+@pytest.mark.slow
 def test_the_server_survives_random_bytes_on_the_line(server) -> None:
     import random
 

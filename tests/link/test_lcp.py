@@ -202,6 +202,7 @@ def test_truncated_commands_are_rejected(command: lcp.Command, data: st.DataObje
         lcp.unframe(lcp.frame(telegram)[: cut + 2])
 
 
+@pytest.mark.slow
 @settings(deadline=None)  # no per-example deadline on a shared, loaded machine
 @given(replies.filter(lambda r: r.status == 0 and not isinstance(r, lcp.StatusReply)), st.data())
 def test_truncated_replies_are_rejected(reply: lcp.Reply, data: st.DataObject) -> None:

@@ -383,6 +383,7 @@ def test_wander1_learns_over_serial_and_reports_the_link(served, tmp_path) -> No
     assert max(max(row) for row in q) > 0.1  # rewards reached the learner through the link
 
 
+@pytest.mark.slow
 def test_nxtsim_serve_prints_its_device_first_and_serves(tmp_path) -> None:
     import select
     import signal

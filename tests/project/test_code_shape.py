@@ -104,6 +104,7 @@ def test_kept_packages_have_no_module_over_400_lines(package):
     assert _offenders(_modules(package))["modules"] == []
 
 
+@pytest.mark.slow
 def test_the_whole_package_keeps_the_limits():
     found = _offenders(_modules())
     assert found["parameters"] == [], found["parameters"]

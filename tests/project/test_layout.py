@@ -118,6 +118,7 @@ def _imported_modules(path: Path) -> set[str]:
     return found
 
 
+@pytest.mark.slow
 def test_nothing_shipped_imports_the_deprecated_alias_package():
     """``nxtsim.tasks`` is for old user code only: no module of nxtsim, no shipped controller,
     benchmark or tool imports it (so a run never loads it, nor its warning)."""
@@ -132,6 +133,7 @@ def test_nothing_shipped_imports_the_deprecated_alias_package():
     assert not users, users
 
 
+@pytest.mark.slow
 def test_no_module_imports_relatively():
     """Absolute imports only, so that the layer check above sees every one."""
     relative = [

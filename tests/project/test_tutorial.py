@@ -4,11 +4,13 @@ import json
 import re
 from pathlib import Path
 
+import pytest
 from helpers import cli
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "tutorial.md"
 
 
+@pytest.mark.slow
 def test_tutorial_controller_runs(tmp_path):
     code = re.search(r"```python\n(.*?)```", DOC.read_text(), re.S).group(1)
     path = tmp_path / "backoff.py"

@@ -113,6 +113,7 @@ def test_a_run_writes_the_recorded_files(name, golden, tmp_path):
     _check(golden, name, {f: _sha((out / f).read_bytes()) for f in files})
 
 
+@pytest.mark.slow
 def test_a_batch_gives_the_recorded_rows_and_summaries(golden):
     options = [RunOptions(controller="wander-3", arena="A", steps=600, seed=k) for k in (2, 3, 4)]
     rows: list[str] = []

@@ -116,6 +116,7 @@ def test_learning_png_shows_the_battery_and_keeps_the_legend_off_the_bins(run_di
     assert legend.y0 >= plot_area.y1  # above the axes, never over a bin
 
 
+@pytest.mark.slow
 def test_trajectory_says_axle_centre_and_draws_one_thin_line(run_dir):
     out, _ = run_dir
     fig = trajectory_figure(out / "steps.csv", Arena.load("A"))

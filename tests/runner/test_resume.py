@@ -51,6 +51,7 @@ def assert_same_as(out, whole):
         assert (out / name).read_bytes() == (whole / name).read_bytes(), name
 
 
+@pytest.mark.slow
 def test_a_refused_resume_leaves_every_file_as_it_was(tmp_path, whole):
     out = interrupted(tmp_path)
     good = (out / "run.json").read_text()

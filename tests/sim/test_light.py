@@ -168,6 +168,7 @@ def test_floor_needs_exactly_one_shape():
 
 
 # ---------------------------------------------------------------------------- line follower
+@pytest.mark.slow
 def test_line_follower_stays_on_the_tape(tmp_path):
     out = tmp_path / "lf"
     result = cli(
