@@ -30,6 +30,14 @@ from nxtsim.sim.devices.output_port import (
     c_div,
 )
 
+#: the bits as plain ints: an IntFlag's ``&`` is a Python call, this is the VM's hot path
+_BRAKE = int(OutputMode.BRAKE)
+_MOTORON = int(OutputMode.MOTORON)
+_REGULATED = int(OutputMode.REGULATED)
+_UPDATE_MODE = int(UpdateFlag.UPDATE_MODE)
+_UPDATE_SPEED = int(UpdateFlag.UPDATE_SPEED)
+_UPDATE_TACHO_LIMIT = int(UpdateFlag.UPDATE_TACHO_LIMIT)
+
 __all__ = ["OutputPorts", "output_ports"]
 
 
@@ -63,17 +71,17 @@ class OutputPorts:
     def update(self, index: int, flags: int, **fields: int) -> None:
         """Set I/O-map fields of port ``index`` (mode, power, reg_mode, turn_ratio, run_state,
         tacho_limit, pid) and carry out ``flags`` as the firmware's next pass does."""
-        port = self.ports[index]
+        port, flags = self.ports[index], int(flags)
         for name, value in fields.items():
             setattr(port, name, value)
         self._refresh()
         port.reset(flags)
-        if flags & UpdateFlag.UPDATE_SPEED and port.mode & OutputMode.MOTORON:
+        if flags & _UPDATE_SPEED and port.mode & _MOTORON:
             port.set_speed_state(port.run_state, bound(port.power, 100), port.turn_ratio)
-        if flags & UpdateFlag.UPDATE_MODE:
-            port.brake = bool(port.mode & OutputMode.BRAKE)
-            if port.mode & OutputMode.MOTORON:
-                regulated = port.mode & OutputMode.REGULATED
+        if flags & _UPDATE_MODE:
+            port.brake = bool(port.mode & _BRAKE)
+            if port.mode & _MOTORON:
+                regulated = port.mode & _REGULATED
                 port.regulation = port.reg_mode if regulated else int(RegulationMode.IDLE)
                 if port.regulation == RegulationMode.MOTOR_SPEED and port.set_speed == 0:
                     port.acc_error = port.pos_error = 0
@@ -82,12 +90,12 @@ class OutputPorts:
             else:
                 port.set_speed_state(int(RunState.IDLE), 0, 0)
                 port.regulation = int(RegulationMode.IDLE)
-        if flags & UpdateFlag.UPDATE_TACHO_LIMIT:
+        if flags & _UPDATE_TACHO_LIMIT:
             port.set_limit(port.tacho_limit)
         if port.state == RunState.RUNNING and port.regulation == RegulationMode.IDLE:
             port.actual = port.target
-        running = port.mode & OutputMode.MOTORON and port.power != 0
-        if flags & (UpdateFlag.UPDATE_MODE | UpdateFlag.UPDATE_SPEED) and running:
+        running = port.mode & _MOTORON and port.power != 0
+        if flags & (_UPDATE_MODE | _UPDATE_SPEED) and running:
             self._check_motor(index)  # stopping an empty port (PORT_ALL off) is no news
         self._apply(index)
 

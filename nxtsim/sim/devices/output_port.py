@@ -38,6 +38,11 @@ from __future__ import annotations
 
 from nxtsim.robot.firmware import RegulationMode, RunState, UpdateFlag
 
+#: the bits as plain ints: an IntFlag's ``&`` is a Python call, this is the VM's hot path
+_RESET_BLOCK_COUNT = int(UpdateFlag.RESET_BLOCK_COUNT)
+_RESET_COUNT = int(UpdateFlag.RESET_COUNT)
+_RESET_ROTATION_COUNT = int(UpdateFlag.RESET_ROTATION_COUNT)
+
 __all__ = ["OutputPort", "REGULATION_MS", "PASS_MS", "bound", "c_div"]
 
 REGULATION_MS = 100  # the firmware's regulation interval (REGULATION_TIME)
@@ -165,13 +170,14 @@ class OutputPort:
 
     def reset(self, flags: int) -> None:
         """The three counter resets, in the firmware's order."""
-        if flags & UpdateFlag.RESET_ROTATION_COUNT:
+        flags = int(flags)
+        if flags & _RESET_ROTATION_COUNT:
             self.zero[2] = self.raw
-        if flags & UpdateFlag.RESET_COUNT:
+        if flags & _RESET_COUNT:
             self.zero[0] = self.raw
             self.to_run = 0
             self.forever = False
-        if flags & UpdateFlag.RESET_BLOCK_COUNT:
+        if flags & _RESET_BLOCK_COUNT:
             self.zero[1] = self.raw
 
     # one pass of the firmware's motor control
