@@ -1,7 +1,7 @@
 """What the Brick API asks the brick for, as LCP telegrams: a reading's request and its value,
 and the SETOUTPUTSTATE of a motor setting.
 
-A reading is a ``(kind, port)`` key: ``("touch", S2)``, ``("light", S1)``, ``("tacho", OUT_B)``, ``("us", S4)``,
+A reading is a ``(kind, port)`` key: ``("touch", S2)``, ``("analog", S1)`` (a light or sound sensor), ``("tacho", OUT_B)``, ``("us", S4)``,
 ``("battery", 0)``. ``READ_REQUEST[kind](port)`` is its command; ``READ_VALUE[kind](reply)`` its
 value (the sonar's LSREAD reply is finished by :class:`~nxtsim.link.sonar.Sonar`).
 """
@@ -17,7 +17,7 @@ __all__ = ["READ_REQUEST", "READ_VALUE", "motor_command"]
 #: the command that reads each kind of reading on a port
 READ_REQUEST: dict[str, Callable[[int], lcp.Command]] = {
     "touch": lcp.GetInputValues,
-    "light": lcp.GetInputValues,
+    "analog": lcp.GetInputValues,
     "tacho": lcp.GetOutputState,
     "us": lcp.LsRead,
     "battery": lambda port: lcp.GetBatteryLevel(),
@@ -25,7 +25,7 @@ READ_REQUEST: dict[str, Callable[[int], lcp.Command]] = {
 #: the value of each kind of reading in its reply (touch: 1 pressed; tacho: degrees; mV)
 READ_VALUE: dict[str, Callable[[lcp.Reply], int]] = {
     "touch": lambda reply: 1 if reply.scaled != 0 else 0,
-    "light": lambda reply: reply.scaled,  # percent (PCTFULLSCALE mode)
+    "analog": lambda reply: reply.scaled,  # percent (PCTFULLSCALE mode): light, sound
     "tacho": lambda reply: reply.rotation_count,
     "battery": lambda reply: reply.millivolts,
 }

@@ -33,7 +33,7 @@ import atexit
 import sys
 import time
 import weakref
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from nxtsim.errors import LinkError, PortError, ProtocolError, RunError
@@ -52,8 +52,12 @@ from nxtsim.link.stats import LinkStats
 from nxtsim.link.transport import link_name, open_transport, parse_brick_spec
 from nxtsim.robot.ports import OUT_B, OUT_C, S2, S3, S4, expand_output, output_name, sensor_name
 from nxtsim.sim.devices.light import LightSensor
+from nxtsim.sim.devices.sound import SoundSensor
 from nxtsim.sim.devices.touch import TouchSensor
 from nxtsim.sim.devices.ultrasonic import Ultrasonic
+
+#: the analog sensors SerialBrick reads in percent, by a robot file's kind
+ANALOG_KINDS = {cls.KIND: cls for cls in (LightSensor, SoundSensor)}
 
 __all__ = [
     "SerialBrick",
@@ -86,10 +90,11 @@ class SerialBrick:
     time_scale:
         Pace steps this many times faster than real time (to match ``nxtsim serve --time-scale``).
     left_motor, right_motor, left_bumper, right_bumper, ultrasonic:
-        The robot's wiring (the course's by default: OUT_C, OUT_B, S3, S2, S4); ``ultrasonic=None``
-        for a robot without one.
-    light_sensor:
-        The light sensor's port (None: none), read by ``sensor(port)`` in percent.
+        The robot's wiring (the course's by default: OUT_C, OUT_B, S3, S2, S4); None for a
+        sensor the robot does not have.
+    analog_sensors:
+        Port -> (LCP type, mode) of each light or sound sensor (:func:`connect` makes it from
+        the robot's wiring): ``sensor(port)`` reads them in percent.
     retries:
         How many times a lost or garbled reply is requested again before the link counts as lost.
     prefetch:
@@ -106,10 +111,10 @@ class SerialBrick:
         time_scale: float = 1.0,
         left_motor: int = OUT_C,
         right_motor: int = OUT_B,
-        left_bumper: int = S3,
-        right_bumper: int = S2,
+        left_bumper: int | None = S3,
+        right_bumper: int | None = S2,
         ultrasonic: int | None = S4,
-        light_sensor: int | None = None,
+        analog_sensors: Mapping[int, tuple[int, int]] | None = None,
         retries: int = 3,
         prefetch: bool = True,
         warn: Callable[[str], None] | None = None,
@@ -122,9 +127,9 @@ class SerialBrick:
         self.time_scale = float(time_scale)
         self.prefetch = bool(prefetch)
         self.motors = (int(left_motor), int(right_motor))
-        self.touch_ports = (int(left_bumper), int(right_bumper))
+        self.touch_ports = tuple(int(p) for p in (left_bumper, right_bumper) if p is not None)
         self.ultrasonic_ports = () if ultrasonic is None else (int(ultrasonic),)
-        self.light_ports = () if light_sensor is None else (int(light_sensor),)
+        self.analog = {int(p): (int(t), int(m)) for p, (t, m) in (analog_sensors or {}).items()}
         self._warn = warn or (lambda text: print(f"warning: {text}", file=sys.stderr, flush=True))
         self._stats = LinkStats()
         self._client = LcpClient(
@@ -179,10 +184,7 @@ class SerialBrick:
             lcp.SetInputMode(p, Ultrasonic.SENSOR_TYPE, Ultrasonic.SENSOR_MODE)
             for p in self.ultrasonic_ports
         ]
-        setup += [
-            lcp.SetInputMode(p, LightSensor.SENSOR_TYPE, LightSensor.SENSOR_MODE)
-            for p in self.light_ports
-        ]
+        setup += [lcp.SetInputMode(p, kind, mode) for p, (kind, mode) in self.analog.items()]
         self._client.transact(setup)
         for p in self.ultrasonic_ports:
             self._sonar.check(p)
@@ -274,10 +276,10 @@ class SerialBrick:
             self._offset[p] = self._readings.read("tacho", p)
 
     def sensor(self, port: int) -> int:
-        """A touch sensor: 1 pressed, 0 released (GETINPUTVALUES, scaled != 0); a light sensor:
-        percent (GETINPUTVALUES in PCTFULLSCALE mode, the scaled value)."""
-        if port in self.light_ports:
-            return self._readings.read("light", port)
+        """A touch sensor: 1 pressed, 0 released (GETINPUTVALUES, scaled != 0); a light or a
+        sound sensor: percent (GETINPUTVALUES in PCTFULLSCALE mode, the scaled value)."""
+        if port in self.analog:
+            return self._readings.read("analog", port)
         if port not in self.touch_ports:
             raise PortError(self._no_sensor(port, "touch sensor"))
         return self._readings.read("touch", port)
@@ -295,10 +297,14 @@ class SerialBrick:
     def _no_sensor(self, port: int, what: str) -> str:
         if port not in (0, 1, 2, 3):
             return f"sensor port {port!r} does not exist: use S1, S2, S3 or S4"
-        us = ", ".join(sensor_name(p) for p in self.ultrasonic_ports) or "none"
+
+        def names(ports) -> str:
+            return ", ".join(sensor_name(p) for p in ports) or "none"
+
         return (
             f"no {what} on {sensor_name(port)} in this robot's wiring: touch sensors on "
-            f"{', '.join(sensor_name(p) for p in self.touch_ports)}, ultrasonic on {us}"
+            f"{names(self.touch_ports)}, ultrasonic on {names(self.ultrasonic_ports)}, light "
+            f"or sound on {names(self.analog)}"
         )
 
     # ------------------------------------------------------------------ motors
@@ -371,21 +377,24 @@ def _close_all() -> None:
 
 def connect(spec: str, *, time_scale: float = 1.0, robot: Any = None, **kwargs: Any) -> SerialBrick:
     """A :class:`SerialBrick` for a ``--brick`` value (``usb``, ``usb:SERIAL``,
-    ``serial:/dev/rfcomm0``, ``serial:COM3``, ``tcp:HOST:PORT``); ``robot`` (a RobotSpec) gives the wiring, else the course's."""
+    ``serial:/dev/rfcomm0``, ``serial:COM3``, ``tcp:HOST:PORT``); ``robot`` (a RobotSpec) gives
+    the wiring (its placements: a robot file's ``[[sensors]]`` or its flat keys), else the
+    course's."""
     url = parse_brick_spec(spec)
-    placements = getattr(robot, "sensors", ()) if robot is not None else ()
-    if placements:  # a robot file's [[sensors]]: the kinds SerialBrick reads, where they are
-        for p in placements:
-            if p.kind == "touch":
-                side = "left_bumper" if p.option("side", "left") == "left" else "right_bumper"
-                kwargs.setdefault(side, p.port)
-            elif p.kind in ("ultrasonic", "light"):
-                kwargs.setdefault("light_sensor" if p.kind == "light" else p.kind, p.port)
-        kwargs.setdefault("ultrasonic", None)
     if robot is not None:
-        for name in ("left_motor", "right_motor", "left_bumper", "right_bumper", "ultrasonic"):
-            if hasattr(robot, name):
-                kwargs.setdefault(name, getattr(robot, name))
-        if getattr(robot, "light_sensor", None) is not None:
-            kwargs.setdefault("light_sensor", robot.light_sensor)
+        wiring: dict[str, Any] = {"left_motor": robot.left_motor,
+                                  "right_motor": robot.right_motor, "ultrasonic": None,
+                                  "left_bumper": None, "right_bumper": None}  # fmt: skip
+        analog: dict[int, tuple[int, int]] = {}
+        for p in robot.placements:  # the kinds SerialBrick reads, where they are
+            if p.kind == "touch":
+                wiring["left_bumper" if p.option("side", "left") == "left" else "right_bumper"] = (
+                    p.port
+                )
+            elif p.kind == "ultrasonic":
+                wiring["ultrasonic"] = p.port
+            elif p.kind in ANALOG_KINDS:  # light, sound: set up as the device says, read in %
+                analog[p.port] = ANALOG_KINDS[p.kind].lcp_setup(p)
+        for name, value in {**wiring, "analog_sensors": analog}.items():
+            kwargs.setdefault(name, value)  # what the caller gave wins
     return SerialBrick(url, time_scale=time_scale, **kwargs)

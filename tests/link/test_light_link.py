@@ -4,7 +4,7 @@ agree with a Simulation reading the same floor."""
 from __future__ import annotations
 
 import nxtsim
-from nxtsim import S1
+from nxtsim import S1, S2, S3
 from nxtsim.link import lcp
 from nxtsim.link.emulator import EmulatedNxt, EmulatorServer
 from nxtsim.link.serial_brick import SerialBrick, connect
@@ -34,7 +34,7 @@ def test_serial_brick_reads_what_the_simulation_reads() -> None:
     try:
         assert server.url.startswith("/dev/")  # a real pseudo-terminal
         with connect(f"serial:{server.url}", time_scale=SCALE, robot=sim.spec, timeout=0.5) as b:
-            assert isinstance(b, SerialBrick) and b.light_ports == (S1,)
+            assert isinstance(b, SerialBrick) and list(b.analog) == [S1]
             seen = []
             for spot in SPOTS:
                 with nxt.lock:  # the emulator's thread steps the simulation under this lock
@@ -74,3 +74,42 @@ def test_emulator_encodes_the_light_sensor_as_the_brick_does() -> None:
         _place(reference, spot)
         ambient = _input_values(nxt, SENSOR_TYPE_LIGHT_INACTIVE, SENSOR_MODE_PCTFULLSCALE)
         assert ambient.scaled == reference.brick.sensor(S1) < active.scaled  # LED off: darker
+
+
+def test_serial_brick_reads_two_light_sensors_and_a_sound_sensor() -> None:
+    """A robot file's [[sensors]]: two light sensors (one with its LED off) and a sound sensor in
+    dBA, each set up on the brick as its device says and read in percent, as the Simulation
+    reads them; a clap is heard over the link."""
+    robot = {"light_sigma_pct": 0.0, "sensors": [
+        {"port": "S1", "kind": "light", "x_cm": 8.0, "y_cm": 1.5},
+        {"port": "S2", "kind": "light", "x_cm": 8.0, "y_cm": -1.5, "active": 0},
+        {"port": "S3", "kind": "sound", "weighting": "dBA"},
+    ]}  # fmt: skip
+    sim = nxtsim.Simulation("D", seed=0, robot=robot)
+    reference = nxtsim.Simulation("D", seed=0, robot=robot)
+    nxt = EmulatedNxt(sim, time_scale=SCALE)
+    server = EmulatorServer(nxt, pty=True).start()
+    try:
+        with connect(f"serial:{server.url}", time_scale=SCALE, robot=sim.spec, timeout=0.5) as b:
+            assert b.analog == {
+                S1: (SENSOR_TYPE_LIGHT_ACTIVE, SENSOR_MODE_PCTFULLSCALE),
+                S2: (SENSOR_TYPE_LIGHT_INACTIVE, SENSOR_MODE_PCTFULLSCALE),
+                S3: (lcp.SensorType.SOUND_DBA, SENSOR_MODE_PCTFULLSCALE),
+            }
+            with nxt.lock:
+                _place(sim, SPOTS[0])
+            _place(reference, SPOTS[0])
+            b.wait(100)
+            for port in (S1, S2):
+                assert b.sensor(port) == reference.brick.sensor(port), port
+            quiet = b.sensor(S3)
+            with nxt.lock:
+                sim.schedule_sound(sim.brick.current_tick() / 1000 + 0.05, "clap")
+            loud = 0
+            for _ in range(6):  # the clap lasts a few tens of ms: look for it step by step
+                b.wait(20)
+                loud = max(loud, b.sensor(S3))
+            assert loud > quiet + 20, (quiet, loud)
+    finally:
+        server.stop()
+    assert server.error is None, server.error

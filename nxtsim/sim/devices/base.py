@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -86,6 +86,12 @@ class Sensor:
         self.placement = placement
         self.port = placement.port
         self.world = world
+
+    @classmethod
+    def lcp_setup(cls, placement: Any) -> tuple[int, int]:
+        """The LCP sensor type and mode SerialBrick sets (SETINPUTMODE) for this placement of
+        the device on a real brick (a device whose type depends on its fields overrides it)."""
+        return int(cls.SENSOR_TYPE), int(cls.SENSOR_MODE)
 
     @classmethod
     def placements(cls, spec: RobotSpec) -> list[SensorPlacement]:

@@ -79,6 +79,13 @@ class LightSensor(Sensor):
     #: 1: LED on (reflected light, NXC SetSensorLight), 0: LED off (ambient)
     OPTIONS = {"active": (0, 1)}
 
+    @classmethod
+    def lcp_setup(cls, placement: SensorPlacement) -> tuple[int, int]:
+        """LIGHT_ACTIVE (LED on, NXC ``SetSensorLight``) or, with ``active = 0``, LIGHT_INACTIVE."""
+        active = placement.option("active", 1)
+        kind = SENSOR_TYPE_LIGHT_ACTIVE if active else SENSOR_TYPE_LIGHT_INACTIVE
+        return int(kind), int(cls.SENSOR_MODE)
+
     def __init__(self, placement: SensorPlacement, world: World, rng_for: RngFor):
         super().__init__(placement, world, rng_for)
         spec = world.spec

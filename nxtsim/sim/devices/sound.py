@@ -154,6 +154,12 @@ class SoundSensor(Sensor):
     #: what the Brick API's ``sensor(port)`` reads: flat (dB) or A-weighted (dBA)
     OPTIONS = {"weighting": ("dB", "dBA")}
 
+    @classmethod
+    def lcp_setup(cls, placement: SensorPlacement) -> tuple[int, int]:
+        """SOUND_DB (NXC ``SetSensorSound``) or, with ``weighting = "dBA"``, SOUND_DBA."""
+        dba = placement.option("weighting", "dB") == "dBA"
+        return int(SensorType.SOUND_DBA if dba else SensorType.SOUND_DB), int(cls.SENSOR_MODE)
+
     def __init__(self, placement: SensorPlacement, world: World, rng_for: RngFor):
         super().__init__(placement, world, rng_for)
         self.rng: np.random.Generator = rng_for(f"sound-sensor-S{placement.port + 1}")
