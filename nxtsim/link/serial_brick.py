@@ -388,9 +388,7 @@ def connect(spec: str, *, time_scale: float = 1.0, robot: Any = None, **kwargs: 
         analog: dict[int, tuple[int, int]] = {}
         for p in robot.placements:  # the kinds SerialBrick reads, where they are
             if p.kind == "touch":
-                wiring["left_bumper" if p.option("side", "left") == "left" else "right_bumper"] = (
-                    p.port
-                )
+                wiring[f"{p.option('side', 'left')}_bumper"] = p.port
             elif p.kind == "ultrasonic":
                 wiring["ultrasonic"] = p.port
             elif p.kind in ANALOG_KINDS:  # light, sound: set up as the device says, read in %
