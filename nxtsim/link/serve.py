@@ -58,13 +58,10 @@ def serve(
     if runner_factory is not None:
         nxt.program_runner = runner_factory(nxt)
     server = EmulatorServer(nxt, pty=pty, tcp_port=tcp_port, latency_ms=latency_ms, log=log)
-    if pty:
-        log(f"device: {server.device}")
-    else:
-        host, port = server.tcp_address
-        log(f"tcp: {host}:{port}")
-    log(_banner(arena, seed, robot, time_scale, latency_ms, faults))
-    _serve_until_stopped(server)
+    where = f"device: {server.device}" if pty else "tcp: {}:{}".format(*server.tcp_address)
+    _serve_until_stopped(
+        server, [where, _banner(arena, seed, robot, time_scale, latency_ms, faults)], log
+    )
     if server.closed_reason:
         log(f"link closed: {server.closed_reason}")
     return 0
@@ -111,9 +108,13 @@ def _banner(
     )
 
 
-def _serve_until_stopped(server: EmulatorServer) -> None:
-    """Serve until Ctrl-C, SIGTERM (``kill PID``, taken as Ctrl-C where the main thread can take
-    a signal) or the server's own end, then stop the server."""
+def _serve_until_stopped(
+    server: EmulatorServer, announce: Sequence[str], log: Callable[[str], None]
+) -> None:
+    """Say where and what is served (``announce``), then serve until Ctrl-C, SIGTERM (``kill
+    PID``, taken as Ctrl-C where the main thread can take a signal) or the server's own end, then
+    stop the server. SIGTERM is taken before the first line is said: a client that reads the
+    device and at once kills the server still ends it cleanly."""
 
     def _terminate(signum: int, frame: object) -> None:
         raise KeyboardInterrupt
@@ -121,6 +122,8 @@ def _serve_until_stopped(server: EmulatorServer) -> None:
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _terminate)  # `kill PID` stops it like Ctrl-C
     try:
+        for line in announce:
+            log(line)
         server.serve_forever()
     except KeyboardInterrupt:
         server.stop()

@@ -468,3 +468,25 @@ def test_the_help_and_the_docs_agree_on_what_a_link_can_be(tmp_path) -> None:
         cwd=tmp_path,
     )
     assert proc.returncode == 0 and "budget" in proc.stdout
+
+
+@pytest.mark.slow
+def test_nxtsim_serve_killed_as_soon_as_it_names_its_device_ends_cleanly() -> None:
+    """A script that reads the device line and kills the server at once: exit status 0, not a
+    death by SIGTERM (the handler is in place before the first line is printed)."""
+    import signal
+    import subprocess
+    import sys
+
+    for _ in range(3):
+        proc = subprocess.Popen([sys.executable, "-m", "nxtsim", "serve", "--pty"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+        try:
+            assert proc.stdout.readline().startswith("device: /dev/")
+            proc.send_signal(signal.SIGTERM)
+            proc.wait(20)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(5)
+        assert proc.returncode == 0, (proc.returncode, proc.stderr.read())
