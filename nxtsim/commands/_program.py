@@ -27,7 +27,6 @@ PROGRAM_FLAGS = {
     "trace": "--trace",
     "brick_files": "--file",
     "messages": "--message",
-    "events": "--events",
 }
 
 
@@ -67,7 +66,7 @@ def add_program_arguments(p: argparse.ArgumentParser) -> None:
         "--events",
         metavar="SCRIPT",
         help='sounds a sound sensor hears at brick seconds, e.g. "5.0:clap,12:shout" '
-        "(clap, shout, whistle, talk)",
+        "(clap, shout, whistle, talk); for controllers too",
     )
     g.add_argument(
         "--instructions-per-s",

@@ -185,6 +185,7 @@ def options_from_args(args: argparse.Namespace):
         exploit=args.exploit,
         battery_v=args.battery_v,
         robot=robot_overrides(args.robot, args.command_latency_ms),
+        events=getattr(args, "events", None),
     )
 
 
@@ -198,11 +199,14 @@ def robot_overrides(path: str | None, latency_ms: float | None = None) -> dict:
     spec = RobotSpec.load(path) if path else default
     if latency_ms is not None:
         spec = spec.replace(command_latency_ms=latency_ms)
-    return {
+    overrides = {
         f.name: getattr(spec, f.name)
         for f in dataclasses.fields(spec)
         if getattr(spec, f.name) != getattr(default, f.name)
     }
+    if "sensors" in overrides:  # [[sensors]] as the tables a robot file holds (JSON for run.json)
+        overrides["sensors"] = [p.table() for p in overrides["sensors"]]
+    return overrides
 
 
 def _say_what_resume_runs(run_dir: str) -> None:

@@ -49,6 +49,12 @@ class SensorPlacement:
         """The kind-specific field ``name``, or ``default``."""
         return dict(self.options).get(name, default)
 
+    def table(self) -> dict[str, Any]:
+        """The ``[[sensors]]`` table this placement reads from (what run.json and
+        :func:`parse_sensor_tables` take back)."""
+        return {"port": f"S{self.port + 1}", "kind": self.kind, "x_cm": self.x_cm,
+                "y_cm": self.y_cm, **dict(self.options)}  # fmt: skip
+
 
 def _port(value: Any, where: str) -> int:
     if isinstance(value, str) and value.upper() in ("S1", "S2", "S3", "S4"):

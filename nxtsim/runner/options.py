@@ -58,6 +58,7 @@ class RunOptions:
     robot: dict[str, Any] = field(default_factory=dict)
     battery_v: float | None = None
     start: tuple[float, float, float] | None = None
+    events: str | None = None  # scripted sounds ("5.0:clap,12:shout") a sound sensor hears
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -93,7 +94,22 @@ class RunOptions:
         )
         if controller_cls is not None and hasattr(controller_cls, "N_STATES"):
             check_learning_parameters(**asdict(learning_parameters(controller_cls, self)))
+        self._check_events()
         return self
+
+    def _check_events(self) -> None:
+        """``events`` are sounds of the Simulation's sound field: each item well formed, and
+        never for a real brick (it hears its room)."""
+        if not self.events:
+            return
+        from nxtsim.sim.devices.sound import parse_events
+
+        parse_events(self.events)  # RunError naming the item
+        if self.brick != "sim":
+            raise OptionError(
+                "events", "are sounds of the Simulation's sound field: a real brick hears its "
+                "room", self.events,
+            )  # fmt: skip
 
     def _check_kinds(self) -> None:
         """The options that name things or places, checked for their kind (a run.json is a file
@@ -101,7 +117,7 @@ class RunOptions:
         for name in ("controller", "arena", "brick"):
             if not isinstance(getattr(self, name), str):
                 raise OptionError(name, "must be a text (a name or a path)", getattr(self, name))
-        for name in ("out", "exploit", "alpha_schedule"):
+        for name in ("out", "exploit", "alpha_schedule", "events"):
             value = getattr(self, name)
             if value is not None and not isinstance(value, str):
                 raise OptionError(name, "must be a text or absent", value)

@@ -23,6 +23,11 @@ def build_simulation(opts) -> Any:
         sim.set_battery(opts.battery_v)
     if opts.start is not None:
         sim.place_robot(*opts.start)
+    if getattr(opts, "events", None):  # scripted sounds (``--events``)
+        from nxtsim.sim.devices.sound import parse_events
+
+        for at_s, kind in parse_events(opts.events):
+            sim.schedule_sound(at_s, kind)
     return sim
 
 

@@ -168,6 +168,7 @@ def build_summary(
             "arithmetic": learner.arithmetic,
             "algorithm": learner.algorithm,
             "exploit": bool(opts.exploit),
+            **({"events": opts.events} if getattr(opts, "events", None) else {}),
             "parameters": _parameters(controller_cls, learner),
             **_policy(controller_cls, learner, match_flags),
             "policy_changes": policy_changes,
