@@ -187,15 +187,23 @@ def run_program_command(args: argparse.Namespace) -> int:
         f"instructions in {s['brick_time_ms'] / 1000:.1f} s of brick time "
         f"({result.wall_s:.2f} s wall); {s['stopped_because']}"
     )
+    files = "trace.csv, summary.json, brick/, lcd.png" + (
+        "" if args.no_plots else ", trajectory.png"
+    )
+    return _outcome(s, result.out, files)
+
+
+def _outcome(s: dict, out, files: str, recorded: str | None = None) -> int:
+    """What a finished program wrote and warned, its run folder; the command's exit code (2 for
+    a firmware error, 130 when interrupted)."""
     for name, size in s["files_written"].items():
         print(f"  wrote {name} ({size} bytes)")
     for w in s["warnings"]:
         print(f"warning: {w}", file=sys.stderr)
-    if result.out is not None:
-        print(
-            f"files: {result.out}/ (trace.csv, summary.json, brick/, lcd.png"
-            + (", trajectory.png)" if not args.no_plots else ")")
-        )
+    if out is not None:
+        print(f"files: {out}/ ({files})")
+    if recorded:
+        print(f"recorded: {recorded}")
     if s["status"] == "error":
         print(f"error: {s['stopped_because'][len('error: ') :]}", file=sys.stderr)
         return 2
@@ -228,15 +236,4 @@ def view_program_command(args: argparse.Namespace) -> int:
         f"{s['brick_time_ms'] / 1000:.1f} s of brick time, {frames} frames drawn "
         f"({s['status']}); {s['stopped_because']}"
     )
-    for name, size in s["files_written"].items():
-        print(f"  wrote {name} ({size} bytes)")
-    for w in s["warnings"]:
-        print(f"warning: {w}", file=sys.stderr)
-    if result.out is not None:
-        print(f"files: {result.out}/ (trace.csv, summary.json, brick/, lcd.png)")
-    if args.record:
-        print(f"recorded: {args.record}")
-    if s["status"] == "error":
-        print(f"error: {s['stopped_because'][len('error: ') :]}", file=sys.stderr)
-        return 2
-    return 130 if s["status"] == "interrupted" else 0
+    return _outcome(s, result.out, "trace.csv, summary.json, brick/, lcd.png", args.record)
