@@ -89,9 +89,9 @@ class SerialBrick:
         Seconds a reply may take before it counts as lost (2 s).
     time_scale:
         Pace steps this many times faster than real time (to match ``nxtsim serve --time-scale``).
-    left_motor, right_motor, left_bumper, right_bumper, ultrasonic:
-        The robot's wiring (the course's by default: OUT_C, OUT_B, S3, S2, S4); None for a
-        sensor the robot does not have.
+    motors, bumpers, ultrasonic:
+        The robot's wiring, left before right (the course's: (OUT_C, OUT_B), (S3, S2), S4);
+        None for a sensor the robot does not have.
     analog_sensors:
         Port -> (LCP type, mode) of each light or sound sensor (:func:`connect` makes it from
         the robot's wiring): ``sensor(port)`` reads them in percent.
@@ -109,10 +109,8 @@ class SerialBrick:
         *,
         timeout: float = DEFAULT_TIMEOUT_S,
         time_scale: float = 1.0,
-        left_motor: int = OUT_C,
-        right_motor: int = OUT_B,
-        left_bumper: int | None = S3,
-        right_bumper: int | None = S2,
+        motors: tuple[int, int] = (OUT_C, OUT_B),
+        bumpers: tuple[int | None, int | None] = (S3, S2),
         ultrasonic: int | None = S4,
         analog_sensors: Mapping[int, tuple[int, int]] | None = None,
         retries: int = 3,
@@ -126,8 +124,8 @@ class SerialBrick:
         self.port_url = str(port_url)
         self.time_scale = float(time_scale)
         self.prefetch = bool(prefetch)
-        self.motors = (int(left_motor), int(right_motor))
-        self.touch_ports = tuple(int(p) for p in (left_bumper, right_bumper) if p is not None)
+        self.motors = (int(motors[0]), int(motors[1]))  # left, right
+        self.touch_ports = tuple(int(p) for p in bumpers if p is not None)  # left, right
         self.ultrasonic_ports = () if ultrasonic is None else (int(ultrasonic),)
         self.analog = {int(p): (int(t), int(m)) for p, (t, m) in (analog_sensors or {}).items()}
         self._warn = warn or (lambda text: print(f"warning: {text}", file=sys.stderr, flush=True))
@@ -382,17 +380,17 @@ def connect(spec: str, *, time_scale: float = 1.0, robot: Any = None, **kwargs: 
     course's."""
     url = parse_brick_spec(spec)
     if robot is not None:
-        wiring: dict[str, Any] = {"left_motor": robot.left_motor,
-                                  "right_motor": robot.right_motor, "ultrasonic": None,
-                                  "left_bumper": None, "right_bumper": None}  # fmt: skip
-        analog: dict[int, tuple[int, int]] = {}
+        bumpers: dict[str, int | None] = {"left": None, "right": None}
+        wiring: dict[str, Any] = {"motors": (robot.left_motor, robot.right_motor),
+                                  "ultrasonic": None, "analog_sensors": {}}  # fmt: skip
         for p in robot.placements:  # the kinds SerialBrick reads, where they are
             if p.kind == "touch":
-                wiring[f"{p.option('side', 'left')}_bumper"] = p.port
+                bumpers[p.option("side", "left")] = p.port
             elif p.kind == "ultrasonic":
                 wiring["ultrasonic"] = p.port
             elif p.kind in ANALOG_KINDS:  # light, sound: set up as the device says, read in %
-                analog[p.port] = ANALOG_KINDS[p.kind].lcp_setup(p)
-        for name, value in {**wiring, "analog_sensors": analog}.items():
+                wiring["analog_sensors"][p.port] = ANALOG_KINDS[p.kind].lcp_setup(p)
+        wiring["bumpers"] = (bumpers["left"], bumpers["right"])
+        for name, value in wiring.items():
             kwargs.setdefault(name, value)  # what the caller gave wins
     return SerialBrick(url, time_scale=time_scale, **kwargs)

@@ -19,6 +19,7 @@ import os
 import time
 from collections import deque
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
@@ -46,7 +47,7 @@ from nxtsim.ui.panel import draw_brick_buttons
 from nxtsim.ui.recording import Recorder
 from nxtsim.ui.window import no_events, open_window, speed_index
 
-__all__ = ["LiveViewer", "Recorder", "open_window", "build_simulation"]
+__all__ = ["LiveViewer", "WallClock", "Recorder", "open_window", "build_simulation"]
 
 
 # ---------------------------------------------------------------------------- live viewing
@@ -63,12 +64,20 @@ _LIVE_HELP = [
 ]
 
 
+@dataclass(frozen=True)
+class WallClock:
+    """The viewer's wall time: ``now()`` in seconds, and ``sleep(seconds)``."""
+
+    now: Callable[[], float] = time.perf_counter
+    sleep: Callable[[float], None] = time.sleep
+
+
 class LiveViewer:
     """Watches a run of ``run_controller`` through its ``on_step`` hook and draws it on ``surface``.
 
     ``window`` True flips the display after each frame; False renders off-screen (recording, tests).
     ``events`` returns the pending pygame events (default ``pygame.event.get``), so tests feed it
-    synthetic ones; ``clock`` is the wall clock in seconds. Rendering is skipped between frames
+    synthetic ones; ``wall`` is the wall clock (seconds) and its sleep, so tests run it on their own time. Rendering is skipped between frames
     (at most ``max_fps`` a second) and paced to the chosen real-time factor, never the other way
     round: at the top speed the learning runs at nearly its headless rate.
     """
@@ -84,8 +93,7 @@ class LiveViewer:
         recorder: Recorder | None = None,
         record_every: int = 1,
         events: Callable[[], list] | None = None,
-        clock: Callable[[], float] = time.perf_counter,
-        sleep: Callable[[float], None] = time.sleep,
+        wall: WallClock = WallClock(),
         max_fps: float = MAX_FPS,
         n_steps: int | None = None,
     ):
@@ -97,7 +105,7 @@ class LiveViewer:
         self.recorder = recorder
         self.record_every = max(1, int(record_every))
         self.events = events or (pygame.event.get if window else no_events)
-        self.clock, self.sleep = clock, sleep
+        self.clock, self.sleep = wall.now, wall.sleep
         self.frame_period = 1.0 / max_fps
         self.n_steps = n_steps or getattr(controller_cls, "N_STEPS", None)
         self.speed_index = speed_index(speed)

@@ -19,7 +19,7 @@ from nxtsim.errors import DisplayError
 from nxtsim.runner.run import RunOptions, run_controller
 from nxtsim.ui.drawing import COLORS, SPEEDS, bumper_polylines
 from nxtsim.ui.replay import ReplayViewer, RunLog
-from nxtsim.ui.viewer import LiveViewer, Recorder, build_simulation, open_window
+from nxtsim.ui.viewer import LiveViewer, Recorder, WallClock, build_simulation, open_window
 from nxtsim.ui.watch import view_run
 
 SIZE = (1200, 720)
@@ -155,7 +155,7 @@ def test_viewer_writes_the_headless_files(tmp_path):
         pygame.Surface(SIZE),
         speed=math.inf,
         events=script,
-        sleep=lambda s: None,
+        wall=WallClock(sleep=lambda s: None),
         max_fps=1e9,  # a frame after every step: the most the viewer can interfere
     )
     result = run_controller(ropts, sim=sim, on_step=viewer.on_step, plots=False)
@@ -186,7 +186,7 @@ def test_single_step_pauses_after_each_step(tmp_path):
         load_controller("wander-1"),
         pygame.Surface(SIZE),
         events=script,
-        sleep=lambda s: None,
+        wall=WallClock(sleep=lambda s: None),
         speed=math.inf,
     )
     result = run_controller(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
@@ -268,8 +268,7 @@ def test_reflex_controller_and_real_time_pacing():
         load_controller("bumper_demo"),
         pygame.Surface(SIZE),
         speed=25,
-        clock=lambda: now[0],
-        sleep=lambda s: now.__setitem__(0, now[0] + s),
+        wall=WallClock(now=lambda: now[0], sleep=lambda s: now.__setitem__(0, now[0] + s)),
     )
     run_controller(opts, sim=sim, on_step=viewer.on_step, plots=False, write_files=False)
     assert now[0] == pytest.approx(40 * 0.25 / 25, rel=0.05)
